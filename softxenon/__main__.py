@@ -1,0 +1,3 @@
+from softxenon.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,84 @@
+"""The ``softxenon`` command line.
+
+Each sub-command lives in its own module, which provides ``configure(parser)`` and
+``run(args) -> int``; modules are imported only when their command runs, so that
+``softxenon info`` does not pay for numba and ``softxenon view`` does not need moderngl.
+
+User errors (:class:`softxenon.errors.SoftxenonError`) become one line on stderr and exit
+status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+# command name -> (module, one-line help)
+COMMANDS = {
+    "view": ("softxenon.viewer.app", "open the interactive viewer (the default command)"),
+    "render": ("softxenon.commands.render", "render a scene or OBJ headless to a PNG"),
+    "reference": ("softxenon.gl.command", "render the same scene through real OpenGL (Mesa)"),
+    "compare": ("softxenon.compare", "compare two images: PSNR, error shares, diff heat-map"),
+    "info": ("softxenon.info", "print what an OBJ file holds"),
+    "stages": ("softxenon.stages", "write one image per pipeline stage, with an HTML page"),
+    "bench": ("softxenon.bench", "benchmark the CPU pipeline against OpenGL on llvmpipe"),
+}
+
+
+def _error(message: str) -> int:
+    print(f"softxenon: error: {message}", file=sys.stderr)
+    return 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="softxenon",
+        description="A CPU software rasterizer re-implementing the Xenon Render OpenGL renderer.",
+    )
+    parser.add_argument(
+        "--no-jit",
+        action="store_true",
+        help="run the pipeline as plain Python (slow; for stepping through it in a debugger)",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module_name, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module_name)
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name and module_name.startswith(exc.name):
+                p.set_defaults(_missing=True)
+                continue
+            raise
+        module.configure(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # --no-jit must take effect before numba is imported anywhere.
+    if "--no-jit" in argv:
+        os.environ["NUMBA_DISABLE_JIT"] = "1"
+    known = set(COMMANDS) | {"-h", "--help"}
+    if not any(a in known for a in argv):
+        argv.insert(len([a for a in argv if a == "--no-jit"]), "view")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "_missing", False):
+        return _error(f"the '{args.command}' command is not available in this build yet")
+    from softxenon.errors import SoftxenonError
+
+    module = importlib.import_module(args._module)
+    try:
+        return int(module.run(args) or 0)
+    except SoftxenonError as exc:
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
