@@ -1,0 +1,119 @@
+"""Linking a shader program (glLinkProgram, on the CPU).
+
+The two stages that call shaders, ``vertex.run_vertex_shader`` and
+``rasterize.draw_triangles``, are templates: they call the names ``vertex_shader`` and
+``fragment_shader``.  :func:`link` writes a small module that imports the program's two
+functions under those names and carries a copy of the two templates, and compiles it
+with numba's on-disk cache.  The shaders are then inlined into the loops (no indirect
+call per fragment) and a second run of softxenon loads the machine code from disk
+instead of compiling again.
+
+The module's file name holds a hash of the pipeline's and the shaders' source, so any
+edit to either makes a new module: numba's cache only looks at the one file's
+timestamp, so it would otherwise serve stale code.  The modules live in
+``$SOFTXENON_CACHE_DIR`` (default ``~/.cache/softxenon/kernels``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import inspect
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+
+from softxenon.raster.jit import JIT_ENABLED  # noqa: F401
+
+from softxenon.raster import rasterize, vertex
+
+_linked = {}
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError:  # read-only home: a private temp dir still works, only uncached
+        d = Path(tempfile.gettempdir()) / f"softxenon-kernels-{os.getuid()}"
+        d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _source_of(fn) -> str:
+    fn = getattr(fn, "py_func", fn)
+    try:
+        return inspect.getsource(inspect.getmodule(fn))
+    except (OSError, TypeError):
+        return fn.__code__.co_code.hex()
+
+
+def _ref(fn) -> tuple[str, str]:
+    fn = getattr(fn, "py_func", fn)
+    return fn.__module__, fn.__name__
+
+
+def _pipeline_source() -> str:
+    here = Path(__file__).resolve().parent
+    parts = [p.read_text() for p in sorted(here.glob("*.py"))]
+    shaders = here.parent / "shaders"
+    parts += [p.read_text() for p in sorted(shaders.glob("*.py"))]
+    return "".join(parts)
+
+
+def module_source(program) -> str:
+    (vmod, vname), (fmod, fname) = _ref(program.vertex), _ref(program.fragment)
+    templates = [inspect.getsource(vertex.run_vertex_shader), inspect.getsource(rasterize.draw_triangles)]
+    body = "\n\n".join("@njit(cache=True)\n" + t for t in templates)
+    return f'''"""Shader program {program.name!r}, linked by softxenon.raster.program: do not edit."""
+from softxenon.raster.vertex import *  # noqa: F401,F403  the stage modules' helpers
+from softxenon.raster.rasterize import *  # noqa: F401,F403
+from softxenon.raster.jit import njit
+from {vmod} import {vname} as _vertex_source
+from {fmod} import {fname} as _fragment_source
+
+# plain functions are compiled here; ones already jitted are used as they are
+vertex_shader = _vertex_source if hasattr(_vertex_source, "py_func") else njit(_vertex_source)
+fragment_shader = _fragment_source if hasattr(_fragment_source, "py_func") else njit(_fragment_source)
+
+
+{body}
+'''
+
+
+def link(program):
+    """The compiled module of a :class:`softxenon.shaders.ShaderProgram`: it has
+    ``run_vertex_shader`` and ``draw_triangles`` with the program's shaders inlined."""
+    key = (program.name, program.vertex, program.fragment)
+    if key in _linked:
+        return _linked[key]
+    source = module_source(program)
+    digest = hashlib.sha256(
+        (source + _pipeline_source() + _source_of(program.vertex) + _source_of(program.fragment)
+         + numba.__version__).encode()
+    ).hexdigest()[:16]
+    safe = "".join(ch if ch.isalnum() else "_" for ch in program.name)
+    name = f"sxprog_{safe}_{digest}"
+    directory = cache_dir()
+    path = directory / f"{name}.py"
+    if not path.exists():
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        os.replace(tmp, path)  # atomic: two processes linking at once both see a whole file
+    if str(directory) not in sys.path:
+        sys.path.insert(0, str(directory))
+    module = importlib.import_module(name)
+    _linked[key] = module
+    return module
+
+
+def has_disk_cache(module) -> bool:
+    """Whether numba has cached machine code for this program on disk (a warm start)."""
+    pycache = Path(module.__file__).parent / "__pycache__"
+    return any(pycache.glob(f"{module.__name__}.draw_triangles-*.nbi"))

@@ -1,0 +1,157 @@
+"""Stage 5 (called from the fragment shader), texture sampling as OpenGL does it.
+
+A :class:`Texture` holds a mip chain built once per texture: every level's RGB texels,
+as floats k/255 exactly like an RGBA8 GL texture, flattened into one (texels, 3) array,
+level L starting at row ``offsets[L]`` and measuring ``widths[L]`` x ``heights[L]``.
+Row 0 of level 0 is the image's bottom row, so uv (0, 0) is its bottom-left corner.
+
+Filters (``Texture.filter``), all with REPEAT wrapping on both axes:
+    nearest  GL_NEAREST for both minification and magnification
+    linear   GL_LINEAR for both
+    mipmap   GL_LINEAR_MIPMAP_LINEAR to minify, GL_LINEAR to magnify (trilinear)
+
+The level of detail is GL's (spec 8.14.1): with the screen-space derivatives of uv
+scaled to level-0 texels, rho = max(|d(uv)/dx|, |d(uv)/dy|) and lambda = log2(rho);
+lambda <= 0 magnifies (level 0, linear), otherwise levels floor(lambda) and the next
+one are blended by its fraction.
+"""
+
+import math
+from collections import namedtuple
+
+import numpy as np
+
+from softxenon.raster.conventions import FILTER_CODES, FILTER_LINEAR, FILTER_NEAREST
+from softxenon.raster.jit import njit
+
+Texture = namedtuple("Texture", ["texels", "offsets", "widths", "heights", "filter"])
+
+
+# --- building (numpy, once per texture) ----------------------------------------------------
+
+def _downsample(level: np.ndarray) -> np.ndarray:
+    """One glGenerateMipmap step, as Mesa does it: a bilinear blit to half size (a 2x2
+    box for even sizes), clamped at the edges, stored back as 8-bit."""
+    h, w = level.shape[:2]
+    nh, nw = max(h // 2, 1), max(w // 2, 1)
+
+    def taps(n_src, n_dst):
+        s = (np.arange(n_dst) + 0.5) * (n_src / n_dst) - 0.5
+        i0 = np.floor(s).astype(np.int64)
+        f = s - i0
+        return np.clip(i0, 0, n_src - 1), np.clip(i0 + 1, 0, n_src - 1), f
+
+    y0, y1, fy = taps(h, nh)
+    x0, x1, fx = taps(w, nw)
+    src = level.astype(np.float64)
+    rows = src[y0] * (1 - fy)[:, None, None] + src[y1] * fy[:, None, None]
+    out = rows[:, x0] * (1 - fx)[None, :, None] + rows[:, x1] * fx[None, :, None]
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
+    """From an (H, W, 4) uint8 texture (row 0 = v 0) to a sampler-ready :class:`Texture`."""
+    rgb = np.ascontiguousarray(rgba[..., :3])
+    levels = [rgb]
+    if filter == "mipmap":
+        while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
+            levels.append(_downsample(levels[-1]))
+    offsets, widths, heights, flat = [], [], [], []
+    total = 0
+    for lv in levels:
+        offsets.append(total)
+        heights.append(lv.shape[0])
+        widths.append(lv.shape[1])
+        flat.append(lv.reshape(-1, 3))
+        total += lv.shape[0] * lv.shape[1]
+    texels = (np.concatenate(flat).astype(np.float32) / np.float32(255.0))
+    return Texture(
+        texels=np.ascontiguousarray(texels),
+        offsets=np.array(offsets, dtype=np.int64),
+        widths=np.array(widths, dtype=np.int64),
+        heights=np.array(heights, dtype=np.int64),
+        filter=np.int64(FILTER_CODES[filter]),
+    )
+
+
+# --- sampling (jitted, per fragment) -------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def texel(tex, level, x, y):
+    """Texel (x, y) of a level with REPEAT wrapping (Python's % is never negative)."""
+    w = tex.widths[level]
+    h = tex.heights[level]
+    i = tex.offsets[level] + (y % h) * w + (x % w)
+    return tex.texels[i, 0], tex.texels[i, 1], tex.texels[i, 2]
+
+
+@njit(cache=True)
+def sample_nearest(tex, level, u, v):
+    # REPEAT first (fract), so that huge uv never overflow an integer
+    w = tex.widths[level]
+    h = tex.heights[level]
+    x = min(int(math.floor((u - math.floor(u)) * w)), w - 1)
+    y = min(int(math.floor((v - math.floor(v)) * h)), h - 1)
+    return texel(tex, level, x, y)
+
+
+@njit(cache=True)
+def sample_linear(tex, level, u, v):
+    s = (u - math.floor(u)) * tex.widths[level] - 0.5  # REPEAT; texel centres at +0.5
+    t = (v - math.floor(v)) * tex.heights[level] - 0.5
+    x0 = math.floor(s)
+    y0 = math.floor(t)
+    fx = s - x0
+    fy = t - y0
+    x0 = int(x0)
+    y0 = int(y0)
+    r00, g00, b00 = texel(tex, level, x0, y0)
+    r10, g10, b10 = texel(tex, level, x0 + 1, y0)
+    r01, g01, b01 = texel(tex, level, x0, y0 + 1)
+    r11, g11, b11 = texel(tex, level, x0 + 1, y0 + 1)
+    w00 = (1 - fx) * (1 - fy)
+    w10 = fx * (1 - fy)
+    w01 = (1 - fx) * fy
+    w11 = fx * fy
+    return (w00 * r00 + w10 * r10 + w01 * r01 + w11 * r11,
+            w00 * g00 + w10 * g10 + w01 * g01 + w11 * g11,
+            w00 * b00 + w10 * b10 + w01 * b01 + w11 * b11)
+
+
+@njit(cache=True)
+def level_of_detail(tex, duv):
+    """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels."""
+    w = tex.widths[0]
+    h = tex.heights[0]
+    dudx, dvdx, dudy, dvdy = duv
+    rx = math.sqrt((dudx * w) ** 2 + (dvdx * h) ** 2)
+    ry = math.sqrt((dudy * w) ** 2 + (dvdy * h) ** 2)
+    rho = max(rx, ry)
+    if not rho > 0.0:  # zero, or NaN from a degenerate footprint
+        return -1.0
+    return math.log2(rho)
+
+
+@njit(cache=True)
+def texture(tex, uv, duv):
+    """GLSL's texture(sampler, uv): ``duv`` = (du/dx, dv/dx, du/dy, dv/dy), the screen-space
+    derivatives of uv that a GPU takes from the 2x2 pixel quad; the rasterizer supplies them."""
+    u, v = uv
+    if not (math.isfinite(u) and math.isfinite(v)):
+        return 0.0, 0.0, 0.0
+    if tex.filter == FILTER_NEAREST:
+        return sample_nearest(tex, 0, u, v)
+    if tex.filter == FILTER_LINEAR:
+        return sample_linear(tex, 0, u, v)
+    lod = level_of_detail(tex, duv)
+    if lod <= 0.0:
+        return sample_linear(tex, 0, u, v)  # magnification: GL_LINEAR on the base level
+    top = tex.offsets.shape[0] - 1
+    d = math.floor(lod)
+    if d >= top:
+        return sample_linear(tex, top, u, v)
+    f = lod - d
+    d = int(d)
+    r0, g0, b0 = sample_linear(tex, d, u, v)
+    r1, g1, b1 = sample_linear(tex, d + 1, u, v)
+    return r0 + f * (r1 - r0), g0 + f * (g1 - g0), b0 + f * (b1 - b0)

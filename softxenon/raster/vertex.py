@@ -1,0 +1,35 @@
+"""Stage 1, vertex processing: run the vertex shader once for every unique vertex.
+
+in   vertices  float32 (N, 8)   x y z, u v, nx ny nz per unique vertex (the indexed VBO)
+     u         Uniforms          model, mvp, normal matrix, light, material (softxenon.shaders)
+out  clip      float64 (>=N, 4)  gl_Position: clip-space x y z w
+     varyings  float32 (>=N, V)  whatever the shader passes on to the fragment stage
+
+The loop below is a template: :mod:`softxenon.raster.program` links it with one shader
+pair, binding ``vertex_shader``, and compiles it with numba.  Shaders run per *unique*
+vertex, which is what the VBO indexer buys: a vertex shared by six triangles is shaded
+once, as on a GPU's post-transform cache.
+"""
+
+from softxenon.raster.jit import njit
+
+vertex_shader = None  # bound to the program's vertex shader by program.link()
+
+
+def run_vertex_shader(vertices, u, clip, varyings):
+    for i in range(vertices.shape[0]):
+        x, y, z, w = vertex_shader(vertices[i], u, varyings[i])
+        clip[i, 0] = x
+        clip[i, 1] = y
+        clip[i, 2] = z
+        clip[i, 3] = w
+
+
+@njit(cache=True)
+def transform_points(matrix, points, out):
+    """Homogeneous transform of (N, 3) points by a 4x4 matrix into (N, 4): the vertex
+    stage without a shader, for looking at model, world, view and clip space."""
+    for i in range(points.shape[0]):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        for r in range(4):
+            out[i, r] = matrix[r, 0] * px + matrix[r, 1] * py + matrix[r, 2] * pz + matrix[r, 3]

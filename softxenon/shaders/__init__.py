@@ -1,0 +1,132 @@
+"""Shaders: plain Python functions that numba compiles, and the uniforms they read.
+
+A shader program is a pair of functions (see phong.py for the smallest complete one)::
+
+    def my_vertex(vertex, u, out):      # once per unique vertex
+        # vertex: the 8 floats of the VBO (x y z, u v, nx ny nz); u: Uniforms
+        # out:    this vertex's varyings, written here, interpolated for the fragments;
+        #         out[0], out[1] must be the uv the texture is sampled with (mip levels)
+        return (x, y, z, w)             # gl_Position, in clip space
+
+    def my_fragment(v, duv, u, tex):    # once per visible pixel
+        # v: the interpolated varyings; duv: screen derivatives of uv, for texture()
+        return (r, g, b)                # FragColor, floats in [0, 1]
+
+``ShaderProgram("mine", my_vertex, my_fragment, varyings=N)`` makes it usable wherever a
+built-in one is.  Uniforms are arguments, never globals: numba freezes globals into the
+compiled code.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from collections import namedtuple
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from softxenon import transforms
+from softxenon.errors import SoftxenonError
+
+# Everything a shader can read.  Vectors are tuples of 3 floats, matrices float64 arrays.
+Uniforms = namedtuple("Uniforms", [
+    "model",           # 4x4: model -> world
+    "mvp",             # 4x4: projection * view * model
+    "normal_matrix",   # 3x3: inverse-transpose of model's 3x3
+    "view_position",   # the camera, world space
+    "light_position",  # the point light, world space
+    "light_ambient",   # La
+    "light_diffuse",   # Ld
+    "light_specular",  # Ls
+    "ambient",         # Ka, the material's coefficients
+    "diffuse",         # Kd
+    "specular",        # Ks
+    "shininess",
+    "colour",          # a flat colour (the unlit marker's)
+])
+
+
+def _vec3(v):
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def make_uniforms(model, view, projection, camera_position, light, material, colour=(1.0, 1.0, 1.0)):
+    """Uniforms for one draw.  ``light`` has position/ambient/diffuse/specular, ``material``
+    ambient/diffuse/specular/shininess (softxenon.scene.Light and MaterialParams)."""
+    model = np.ascontiguousarray(model, dtype=np.float64)
+    return Uniforms(
+        model=model,
+        mvp=np.ascontiguousarray(projection @ view @ model),
+        normal_matrix=np.ascontiguousarray(transforms.normal_matrix(model)),
+        view_position=_vec3(camera_position),
+        light_position=_vec3(light.position),
+        light_ambient=_vec3(light.ambient),
+        light_diffuse=_vec3(light.diffuse),
+        light_specular=_vec3(light.specular),
+        ambient=_vec3(material.ambient),
+        diffuse=_vec3(material.diffuse),
+        specular=_vec3(material.specular),
+        shininess=float(material.shininess),
+        colour=_vec3(colour),
+    )
+
+
+@dataclass(frozen=True)
+class ShaderProgram:
+    name: str
+    vertex: object    # def vertex(vertex, u, out) -> (x, y, z, w)
+    fragment: object  # def fragment(v, duv, u, tex) -> (r, g, b)
+    varyings: int     # how many floats the vertex shader writes to ``out`` (>= 2: uv first)
+
+    def __post_init__(self):
+        if self.varyings < 2:
+            raise SoftxenonError(f"shader program {self.name!r}: varyings must be >= 2 (uv comes first)")
+
+
+def _builtin(name):
+    module = importlib.import_module(f"softxenon.shaders.{name}")
+    return ShaderProgram(name, getattr(module, f"{name}_vertex"), getattr(module, f"{name}_fragment"),
+                         module.VARYINGS)
+
+
+PHONG = _builtin("phong")
+GOURAUD = _builtin("gouraud")
+UNLIT = _builtin("unlit")
+BUILTIN = {"phong": PHONG, "gouraud": GOURAUD}
+
+
+def load_program(spec: str) -> ShaderProgram:
+    """A shader program from the command line: a built-in name ("phong", "gouraud"), or
+    ``module:NAME`` / ``path/to/file.py:NAME`` where the module defines either a
+    ShaderProgram called NAME, or NAME_vertex, NAME_fragment and VARYINGS."""
+    if spec in BUILTIN:
+        return BUILTIN[spec]
+    if ":" not in spec:
+        raise SoftxenonError(f"shader {spec!r}: use phong, gouraud, module:name or file.py:name")
+    where, name = spec.rsplit(":", 1)
+    try:
+        if where.endswith(".py"):
+            path = Path(where).resolve()
+            if not path.is_file():
+                raise SoftxenonError(f"shader {spec!r}: file not found: {path}")
+            # importable by name, so a compiled program can import it again next run
+            if str(path.parent) not in sys.path:
+                sys.path.insert(0, str(path.parent))
+            module = importlib.import_module(path.stem)
+        else:
+            module = importlib.import_module(where)
+    except SoftxenonError:
+        raise
+    except Exception as exc:  # a user's module: any error in it is theirs to see
+        raise SoftxenonError(f"shader {spec!r}: cannot import {where}: {exc}") from None
+    found = getattr(module, name, None)
+    if isinstance(found, ShaderProgram):
+        return found
+    vs, fs = getattr(module, f"{name}_vertex", None), getattr(module, f"{name}_fragment", None)
+    if vs is None or fs is None:
+        raise SoftxenonError(f"shader {spec!r}: {where} defines neither a ShaderProgram {name} "
+                             f"nor {name}_vertex and {name}_fragment")
+    return ShaderProgram(name, vs, fs, int(getattr(module, "VARYINGS", 8)))

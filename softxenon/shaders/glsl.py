@@ -1,0 +1,119 @@
+"""GLSL's built-in functions for shaders written in Python.
+
+Vectors are plain tuples of floats, ``(x, y, z)``: numba keeps them in registers, so a
+shader allocates nothing.  Python has no operators on tuples, hence ``add(a, b)`` for
+GLSL's ``a + b``, ``mul(a, b)`` for the component-wise ``a * b`` and ``scale(a, s)`` for
+``a * s``.  Every function here is jitted; a helper you write for your own shader must
+be decorated with ``@njit`` too (``from softxenon.shaders.glsl import njit``).
+"""
+
+import math
+
+from softxenon.raster.jit import njit
+from softxenon.raster.texture import texture  # noqa: F401  (re-exported: GLSL's texture())
+
+__all__ = ["njit", "texture", "vec3", "vec4", "add", "sub", "mul", "scale", "neg", "dot",
+           "length", "normalize", "reflect", "clamp", "mix", "mat4_mul", "mat3_mul",
+           "position_of", "uv_of", "normal_of"]
+
+
+@njit(cache=True, inline="always")
+def vec3(x, y, z):
+    return (float(x), float(y), float(z))
+
+
+@njit(cache=True, inline="always")
+def vec4(x, y, z, w):
+    return (float(x), float(y), float(z), float(w))
+
+
+@njit(cache=True, inline="always")
+def add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True, inline="always")
+def sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, inline="always")
+def mul(a, b):
+    return (a[0] * b[0], a[1] * b[1], a[2] * b[2])
+
+
+@njit(cache=True, inline="always")
+def scale(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+@njit(cache=True, inline="always")
+def neg(a):
+    return (-a[0], -a[1], -a[2])
+
+
+@njit(cache=True, inline="always")
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, inline="always")
+def length(a):
+    return math.sqrt(dot(a, a))
+
+
+@njit(cache=True, inline="always")
+def normalize(a):
+    n = length(a)
+    if n == 0.0:
+        return (0.0, 0.0, 0.0)  # GLSL leaves this undefined; zero keeps images NaN-free
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+@njit(cache=True, inline="always")
+def reflect(i, n):
+    """GLSL reflect(I, N) = I - 2 dot(N, I) N, for a unit N."""
+    return sub(i, scale(n, 2.0 * dot(n, i)))
+
+
+@njit(cache=True, inline="always")
+def clamp(x, lo, hi):
+    return min(max(x, lo), hi)
+
+
+@njit(cache=True, inline="always")
+def mix(a, b, t):
+    return (a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t)
+
+
+@njit(cache=True, inline="always")
+def mat4_mul(m, p):
+    """m * vec4(p.xyz, 1.0) for a 4x4 matrix and a 3-component point: a vec4."""
+    x, y, z = p[0], p[1], p[2]
+    return (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3],
+            m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3],
+            m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3],
+            m[3, 0] * x + m[3, 1] * y + m[3, 2] * z + m[3, 3])
+
+
+@njit(cache=True, inline="always")
+def mat3_mul(m, v):
+    return (m[0, 0] * v[0] + m[0, 1] * v[1] + m[0, 2] * v[2],
+            m[1, 0] * v[0] + m[1, 1] * v[1] + m[1, 2] * v[2],
+            m[2, 0] * v[0] + m[2, 1] * v[1] + m[2, 2] * v[2])
+
+
+# the vertex attributes, as the VBO lays them out: x y z, u v, nx ny nz
+@njit(cache=True, inline="always")
+def position_of(vertex):
+    return (float(vertex[0]), float(vertex[1]), float(vertex[2]))
+
+
+@njit(cache=True, inline="always")
+def uv_of(vertex):
+    return (float(vertex[3]), float(vertex[4]))
+
+
+@njit(cache=True, inline="always")
+def normal_of(vertex):
+    return (float(vertex[5]), float(vertex[6]), float(vertex[7]))

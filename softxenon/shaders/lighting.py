@@ -1,0 +1,36 @@
+"""The seed's illumination model, shared by the Phong and Gouraud shaders.
+
+    ambient  = La * Ka
+    diffuse  = Ld * Kd * max(N . L, 0)
+    specular = Ls * Ks * max(R . V, 0) ^ shininess,   R = reflect(-L, N)
+    colour   = ambient + diffuse + specular            (the shader multiplies by the texture)
+
+All in world space; L points from the surface to the point light, V to the camera.
+"""
+
+from softxenon.shaders.glsl import add, dot, mul, neg, njit, normalize, reflect, scale, sub
+
+
+@njit(cache=True)
+def ambient_term(u):
+    return mul(u.light_ambient, u.ambient)
+
+
+@njit(cache=True)
+def diffuse_term(N, P, u):
+    L = normalize(sub(u.light_position, P))
+    return scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), 0.0))
+
+
+@njit(cache=True)
+def specular_term(N, P, u):
+    L = normalize(sub(u.light_position, P))
+    V = normalize(sub(u.view_position, P))
+    R = reflect(neg(L), N)
+    return scale(mul(u.light_specular, u.specular), max(dot(R, V), 0.0) ** u.shininess)
+
+
+@njit(cache=True)
+def illuminate(N, P, u):
+    """ambient + diffuse + specular at world position P with unit normal N."""
+    return add(add(ambient_term(u), diffuse_term(N, P, u)), specular_term(N, P, u))
