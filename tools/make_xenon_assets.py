@@ -307,8 +307,8 @@ def make_ship() -> Mesh:
         z = -1.45 + 2.55 * t
         r = 0.30 * math.sin(min(t / 0.55, 1.0) * math.pi / 2) ** 0.75 * (1.0 - 0.25 * max(0.0, t - 0.7) / 0.3)
         prof.append((0.0 if i == 0 else r, z))
-    prof.append((0.0, 1.10))  # flat tail cap closes the hull
-    lathe(m, prof, 20, (0.0, 0.0, 0.5, 1.0), scale_xy=(1.0, 0.55))
+    lathe(m, prof, 20, (0.0, 0.0, 0.5, 0.98), scale_xy=(1.0, 0.55))
+    lathe(m, [prof[-1], (0.0, prof[-1][1])], 20, (0.0, 0.98, 0.5, 1.0), scale_xy=(1.0, 0.55))  # tail cap
 
     # cockpit canopy: an ellipsoid half sunk into the upper hull
     m.part("canopy")
@@ -378,9 +378,9 @@ def make_drone() -> Mesh:
     eye v 0.75-1."""
     m = Mesh("drone")
     m.part("hull")
-    hull = [(0.0, -0.30), (0.25, -0.28), (0.55, -0.16), (0.80, -0.04), (0.85, 0.02),
-            (0.72, 0.10), (0.45, 0.16), (0.38, 0.26), (0.28, 0.40), (0.15, 0.47), (0.0, 0.50)]
-    lathe(m, hull[3:], 24, (0.0, 0.0, 1.0, 0.5), rot=Z_TO_Y)
+    hull = [(0.80, -0.04), (0.85, 0.02), (0.72, 0.10), (0.45, 0.16), (0.38, 0.26), (0.28, 0.40),
+            (0.15, 0.47), (0.0, 0.50)]  # rim up over the dome to the top
+    lathe(m, hull, 24, (0.0, 0.0, 1.0, 0.5), rot=Z_TO_Y)
     m.part("eye")
     eye = [(0.0, -0.40), (0.12, -0.38), (0.22, -0.31), (0.30, -0.22), (0.55, -0.16), (0.80, -0.04)]
     lathe(m, eye, 24, (0.0, 0.75, 1.0, 1.0), rot=Z_TO_Y)
@@ -432,8 +432,7 @@ def make_starfield() -> Mesh:
 
 
 def make_light_marker() -> Mesh:
-    """The light's marker: a small untextured icosphere (radius 0.15), flat normals
-    per vertex (smooth)."""
+    """The light's marker: a small untextured icosphere (radius 0.15), smooth normals."""
     m = Mesh("light")
     m.part("light")
     verts, faces = icosphere(1)
@@ -744,7 +743,7 @@ def scene_toml() -> str:
 
 # --------------------------------------------------------------------------- main
 
-# mesh file -> (builder, material name, Ka, Kd, Ks, Ns, texture file, texture builder)
+# mesh/material/texture name -> (mesh builder, Ka, Kd, Ks, Ns, texture builder)
 MODELS = {
     "ship": (make_ship, (0.15, 0.15, 0.15), (0.8, 0.8, 0.8), (0.9, 0.9, 0.9), 48.0, texture_ship),
     "asteroid_a": (lambda: make_asteroid(5, (1.0, 0.82, 1.15), True),
