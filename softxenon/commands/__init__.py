@@ -1,0 +1,55 @@
+"""Helpers shared by the command-line commands."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from softxenon.errors import SoftxenonError
+
+
+def add_scene_arguments(parser, output_default="softxenon.png"):
+    """The arguments ``render``, ``reference`` and ``stages`` share."""
+    parser.add_argument("scene", nargs="?", default=None,
+                        help="a scene file (.toml) or an OBJ model; default: the bundled Xenon scene")
+    parser.add_argument("-o", "--output", default=output_default, help=f"output PNG (default: {output_default})")
+    parser.add_argument("--size", default=None, metavar="WxH", help="image size, e.g. 800x600 (default: the scene's)")
+    parser.add_argument("--shading", choices=("phong", "gouraud"), default=None,
+                        help="lighting model (default: the scene's)")
+
+
+def scene_from_args(args):
+    from softxenon.scene import load_scene_or_obj
+    scene = load_scene_or_obj(args.scene)
+    return scene.with_options(size=args.size, shading=args.shading)
+
+
+def save_png(image: np.ndarray, path) -> Path:
+    """Write a PNG atomically (a temporary file beside it, then rename), so a failed or
+    interrupted run never leaves a truncated image behind."""
+    from PIL import Image
+
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise SoftxenonError(f"{path}: the folder {directory} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise SoftxenonError(f"{path}: cannot write here ({exc.strerror})") from None
+    try:
+        with os.fdopen(fd, "wb") as f:
+            Image.fromarray(image).save(f, format="PNG")
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise SoftxenonError(f"{path}: cannot write the image ({exc})") from None
+        raise
+    return path

@@ -1,0 +1,33 @@
+"""``softxenon render``: render a scene or an OBJ headless to a PNG on the CPU."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from softxenon.commands import add_scene_arguments, save_png, scene_from_args
+
+
+def configure(parser):
+    add_scene_arguments(parser)
+    parser.add_argument("--shader", default=None, metavar="MODULE:NAME",
+                        help="a custom shader program, e.g. examples/toon.py:toon (see the README)")
+    parser.add_argument("--cull", action="store_true", help="cull back faces (off by default, as in the seed)")
+    parser.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
+
+
+def run(args) -> int:
+    from softxenon.render import Renderer
+    from softxenon.shaders import load_program
+
+    scene = scene_from_args(args)
+    program = load_program(args.shader) if args.shader else None
+    start = time.perf_counter()
+    image = Renderer().render(scene, program=program, cull_back=args.cull)
+    elapsed = time.perf_counter() - start
+    path = save_png(image, args.output)
+    if not args.quiet:
+        w, h = scene.size
+        name = program.name if program else scene.shading
+        print(f"wrote {path} ({w}x{h}, {name}, {elapsed:.2f} s)", file=sys.stderr)
+    return 0

@@ -1,0 +1,287 @@
+"""The pipeline's stages against hand-computed values (OpenGL's conventions)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rasterkit import TEXTURED, WHITE, clip_uniforms, coverage, draw, vertex_array
+from softxenon import transforms
+from softxenon.raster.clip import clip_triangles
+from softxenon.raster.pipeline import Pipeline
+from softxenon.raster.setup import setup_triangles
+from softxenon.raster.texture import build_texture, level_of_detail, sample_linear, sample_nearest, texture
+
+
+# --- vertex + setup -----------------------------------------------------------------------
+
+def test_vertex_lands_on_expected_pixel_centre():
+    # NDC (x, y) -> window ((x+1)/2*W, (y+1)/2*H); pixel (px, py) has its centre at +0.5.
+    # A tiny triangle around the centre of pixel (5, 2) of a 16x8 framebuffer covers only it.
+    W, H = 16, 8
+    cx, cy = 5.5, 2.5
+    d = 0.2
+    win = np.array([[cx - d, cy - d], [cx + d, cy - d], [cx, cy + d]])
+    ndc = np.c_[win[:, 0] / W * 2 - 1, win[:, 1] / H * 2 - 1, np.zeros(3)]
+    p, stats = draw((W, H), vertex_array(ndc), [0, 1, 2])
+    written = np.argwhere(p.framebuffer.color[..., 0] > 0)
+    assert written.tolist() == [[2, 5]]  # row 2 from the bottom, column 5
+    assert stats.fragments == 1
+
+
+def test_setup_snaps_to_subpixels_and_maps_depth():
+    clip = np.array([[0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.5, 1.0], [0.0, 1.0, -1.0, 1.0]])
+    tris = np.array([[0, 1, 2]], np.int64)
+    vid = np.zeros((1, 3), np.int64); xy = np.zeros((1, 3, 2), np.int64)
+    z = np.zeros((1, 3)); iw = np.zeros((1, 3)); bbox = np.zeros((1, 4), np.int64)
+    kept = setup_triangles(tris, 1, clip, 8, 4, 0, vid, xy, z, iw, bbox)
+    assert kept == 1
+    assert xy[0].tolist() == [[4 * 256, 2 * 256], [8 * 256, 2 * 256], [4 * 256, 4 * 256]]
+    assert z[0].tolist() == [0.5, 0.75, 0.0]   # z_window = z_ndc / 2 + 1/2
+    assert bbox[0].tolist() == [4, 2, 7, 3]    # centres 4.5..7.5 x 2.5..3.5
+
+
+def test_back_face_culling_only_when_asked():
+    ndc = [[-0.5, -0.5, 0], [-0.5, 0.5, 0], [0.5, -0.5, 0]]  # clockwise on screen
+    _, stats = draw((8, 8), vertex_array(ndc), [0, 1, 2])
+    assert stats.fragments > 0
+    p = Pipeline(8, 8)
+    p.clear()
+    stats = p.draw(__import__("softxenon.shaders", fromlist=["UNLIT"]).UNLIT, vertex_array(ndc),
+                   np.array([0, 1, 2], np.uint32), clip_uniforms(), WHITE, cull=1)
+    assert stats.triangles_set_up == 0 and stats.fragments == 0
+
+
+# --- clip ---------------------------------------------------------------------------------
+
+def _clip(clip_positions, indices, n_var=1):
+    n = len(clip_positions)
+    clip = np.zeros((n + 32, 4)); clip[:n] = clip_positions
+    var = np.zeros((n + 32, n_var), np.float32); var[:n, 0] = np.arange(n)
+    tris = np.zeros((32, 3), np.int64)
+    nt, nv = clip_triangles(np.asarray(indices, np.uint32), n, clip, var, tris)
+    return tris[:nt], clip[:nv], var[:nv]
+
+
+def test_near_crossing_triangle_is_cut_at_the_near_plane():
+    # near plane: z = -w.  Vertex 0 is in front (z=0, w=1), 1 and 2 behind (z=-3, w=1 -> z < -w).
+    tris, clip, var = _clip([[0, 0, 0, 1], [1, 0, -3, 1], [0, 1, -3, 1]], [0, 1, 2])
+    # one vertex inside, two outside: a smaller triangle with the cut on z = -w,
+    # each new vertex 1/2 of the way (distance 1 inside, -2 outside -> t = 1/3)
+    assert len(tris) == 1
+    pts = clip[tris[0]]
+    assert np.allclose(pts[0], [0, 0, 0, 1])
+    assert np.allclose(pts[1], [1 / 3, 0, -1, 1]) and np.allclose(pts[2], [0, 1 / 3, -1, 1])
+    assert np.allclose(var[tris[0], 0], [0, 1 / 3, 2 / 3])  # varyings interpolated alike
+
+
+def test_near_clip_of_two_inside_vertices_gives_a_quad():
+    tris, clip, _ = _clip([[0, 0, 0, 1], [1, 0, 0, 1], [0, 1, -3, 1]], [0, 1, 2])
+    assert len(tris) == 2  # a quad, fanned
+    poly = {tuple(np.round(c, 9)) for c in clip[tris.ravel()]}
+    expected = {(0, 0, 0, 1), (1, 0, 0, 1), (2 / 3, 1 / 3, -1, 1), (0, 1 / 3, -1, 1)}
+    assert poly == {tuple(np.round(e, 9)) for e in expected}
+
+
+def test_triangle_behind_the_eye_produces_nothing():
+    cam = transforms.perspective(45, 1, 0.1, 100) @ transforms.look_at((0, 0, 0), (0, 0, -1), (0, 1, 0))
+    behind = vertex_array([[-1, -1, 2], [1, -1, 2], [0, 1, 2]])  # z = +2: behind a camera looking down -z
+    p, stats = draw((32, 32), behind, [0, 1, 2], uniforms=clip_uniforms(cam))
+    assert stats.triangles_clipped == 0 and stats.fragments == 0
+    assert not p.framebuffer.color.any()
+
+
+def test_shared_clipped_edge_gets_identical_vertices():
+    # two triangles sharing the edge 0-1 that crosses the near plane
+    pos = [[0, 0, 0, 1], [0, 1, -3, 1], [1, 0, 0, 1], [-1, 0, 0, 1]]
+    tris, clip, _ = _clip(pos, [0, 1, 2, 1, 0, 3])
+    on_plane = [tuple(c) for c in clip if abs(c[2] + c[3]) < 1e-12 and abs(c[0]) < 1e-12]
+    # the intersection of edge 0-1 with the plane, made once per triangle: bit-identical
+    assert len(on_plane) == 2 and on_plane[0] == on_plane[1]
+
+
+# --- rasterize: fill rule -----------------------------------------------------------------
+
+def test_quad_split_in_two_covers_every_pixel_once():
+    # the diagonal runs exactly through pixel centres of this 8x8 framebuffer
+    quad = vertex_array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]])
+    count = coverage((8, 8), quad, [0, 1, 2, 0, 2, 3])
+    assert (count == 1).all()
+
+
+def test_fan_around_a_shared_vertex_covers_each_pixel_once():
+    # eight triangles around the centre of a pixel-aligned square; the centre vertex and
+    # the spokes pass through pixel centres
+    n = 8
+    ring = [[math.cos(2 * math.pi * k / n) * 0.9, math.sin(2 * math.pi * k / n) * 0.9, 0] for k in range(n)]
+    centre = [[1 / 16, 1 / 16, 0]]  # exactly a pixel centre of a 16x16 framebuffer
+    verts = vertex_array(centre + ring)
+    idx = [x for k in range(n) for x in (0, 1 + k, 1 + (k + 1) % n)]
+    count = coverage((16, 16), verts, idx)
+    assert count.max() == 1
+    # every pixel centre strictly inside the octagon is covered
+    ys, xs = np.mgrid[0:16, 0:16]
+    cx, cy = (xs + 0.5) / 8 - 1, (ys + 0.5) / 8 - 1
+    inner = np.hypot(cx, cy) < 0.9 * math.cos(math.pi / n) - 0.01
+    assert (count[inner] == 1).all()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.integers(-64, 64), st.integers(-64, 64)), min_size=4, max_size=10, unique=True))
+def test_random_triangle_fan_is_watertight(points):
+    # a fan over a convex hull of random points on a 1/64-NDC grid (many hit centres
+    # and edges exactly): inside the hull every pixel is drawn exactly once
+    from itertools import combinations
+    pts = np.array(points, np.float64) / 64.0
+    hull = _convex_hull(pts)
+    if len(hull) < 3:
+        return
+    centre = pts[hull].mean(axis=0)
+    verts = vertex_array(np.c_[np.vstack([centre, pts[hull]]), np.zeros(len(hull) + 1)])
+    idx = [x for k in range(len(hull)) for x in (0, 1 + k, 1 + (k + 1) % len(hull))]
+    count = coverage((16, 16), verts, idx)
+    assert count.max() <= 1
+    ys, xs = np.mgrid[0:16, 0:16]
+    c = np.c_[((xs + 0.5) / 8 - 1).ravel(), ((ys + 0.5) / 8 - 1).ravel()]
+    h = pts[hull]
+    inside = np.ones(len(c), bool)
+    for a, b in zip(h, np.roll(h, -1, axis=0)):
+        inside &= (b[0] - a[0]) * (c[:, 1] - a[1]) - (b[1] - a[1]) * (c[:, 0] - a[0]) > 1e-9
+    assert (count.ravel()[inside] == 1).all()
+    del combinations
+
+
+def _convex_hull(p):
+    order = sorted(range(len(p)), key=lambda i: (p[i][0], p[i][1]))
+
+    def cross(o, a, b):
+        return (p[a][0] - p[o][0]) * (p[b][1] - p[o][1]) - (p[a][1] - p[o][1]) * (p[b][0] - p[o][0])
+
+    lower, upper = [], []
+    for i in order:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], i) <= 0:
+            lower.pop()
+        lower.append(i)
+    for i in reversed(order):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], i) <= 0:
+            upper.pop()
+        upper.append(i)
+    return lower[:-1] + upper[:-1]  # counter-clockwise
+
+
+# --- rasterize: depth ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("near_first", [True, False])
+def test_nearer_surface_wins_whatever_the_draw_order(near_first):
+    near = vertex_array([[-1, -1, -0.5], [1, -1, -0.5], [0, 1, -0.5]])
+    far = vertex_array([[-1, -1, 0.5], [1, -1, 0.5], [0, 1, 0.5]])
+    p = Pipeline(16, 16)
+    p.clear()
+    first, second = ((near, (1, 0, 0)), (far, (0, 0, 1))) if near_first else ((far, (0, 0, 1)), (near, (1, 0, 0)))
+    from softxenon.shaders import UNLIT
+    for verts, colour in (first, second):
+        p.draw(UNLIT, verts, np.array([0, 1, 2], np.uint32), clip_uniforms(colour=colour), WHITE)
+    drawn = p.framebuffer.depth < 1.0
+    assert drawn.sum() > 50
+    assert (p.framebuffer.color[drawn] == [1, 0, 0]).all()
+    assert np.allclose(p.framebuffer.depth[drawn], 0.25)  # z_ndc -0.5 -> depth 0.25
+
+
+# --- rasterize: perspective correctness ---------------------------------------------------
+
+def test_checkerboard_floor_at_a_grazing_angle_matches_the_analytic_image():
+    W, H = 160, 120
+    eye, fov = np.array([0.0, 0.5, 0.0]), 60.0
+    view = transforms.look_at(eye, (0, 0.3, -4), (0, 1, 0))
+    proj = transforms.perspective(fov, W / H, 0.1, 100)
+    size = 40.0  # floor y = 0 from -20..20, uv 0..1 over it, an 8x8 checker texture
+    floor = vertex_array([[-20, 0, 20], [20, 0, 20], [20, 0, -20], [-20, 0, -20]], [[0, 0], [1, 0], [1, 1], [0, 1]])
+    cells = 64
+    tex_img = np.zeros((cells, cells, 4), np.uint8)
+    yy, xx = np.mgrid[0:cells, 0:cells]
+    tex_img[(xx + yy) % 2 == 0] = 255
+    tex = build_texture(tex_img, "nearest")
+    p, _ = draw((W, H), floor, [0, 1, 2, 0, 2, 3], program=TEXTURED, uniforms=clip_uniforms(proj @ view), tex=tex)
+    img = p.framebuffer.color[..., 0]
+    # analytic: cast a ray through every pixel centre onto y = 0
+    inv = np.linalg.inv(proj @ view)
+    ys, xs = np.mgrid[0:H, 0:W]
+    ndc = np.stack([(xs + 0.5) / W * 2 - 1, (ys + 0.5) / H * 2 - 1, np.ones_like(xs, float), np.ones_like(xs, float)], -1)
+    far_pts = ndc @ inv.T
+    far_pts = far_pts[..., :3] / far_pts[..., 3:]
+    d = far_pts - eye
+    t = -eye[1] / d[..., 1]
+    hit = eye + t[..., None] * d
+    valid = (d[..., 1] < 0) & (np.abs(hit[..., 0]) < 20) & (np.abs(hit[..., 2]) < 20)
+    u = (hit[..., 0] + 20) / size
+    v = (20 - hit[..., 2]) / size
+    expected = ((np.floor(u * cells) + np.floor(v * cells)) % 2 == 0).astype(float)
+    # away from the horizon (where cells shrink below a pixel), every pixel matches
+    near_part = valid & (t < 12)
+    assert near_part.sum() > 5000
+    agree = (img[near_part] > 0.5) == (expected[near_part] > 0.5)
+    assert agree.mean() > 0.995, agree.mean()
+    # and the sky above the horizon stays clear
+    assert (img[~valid] == 0).all()
+
+
+# --- texture ------------------------------------------------------------------------------
+
+def _tex2x2(filter="nearest"):
+    img = np.zeros((2, 2, 4), np.uint8)
+    img[0, 0, :3] = (255, 0, 0)     # row 0 = v 0 = bottom: bottom-left red
+    img[0, 1, :3] = (0, 255, 0)     # bottom-right green
+    img[1, 0, :3] = (0, 0, 255)     # top-left blue
+    img[1, 1, :3] = (255, 255, 255)
+    return build_texture(img, filter)
+
+
+def test_nearest_picks_the_texel_under_uv():
+    t = _tex2x2()
+    assert sample_nearest(t, 0, 0.25, 0.25) == (1.0, 0.0, 0.0)
+    assert sample_nearest(t, 0, 0.75, 0.25) == (0.0, 1.0, 0.0)
+    assert sample_nearest(t, 0, 0.25, 0.75) == (0.0, 0.0, 1.0)
+    assert sample_nearest(t, 0, 1.25, -0.75) == (1.0, 0.0, 0.0)  # REPEAT
+
+
+def test_bilinear_mixes_the_four_nearest_texels():
+    t = _tex2x2("linear")
+    # uv (0.5, 0.5) is the corner shared by all four texel centres' cells: an even mix
+    r, g, b = sample_linear(t, 0, 0.5, 0.5)
+    assert np.allclose((r, g, b), (0.5, 0.5, 0.5))
+    # at a texel centre, exactly that texel
+    assert np.allclose(sample_linear(t, 0, 0.25, 0.25), (1, 0, 0))
+    # a quarter of the way from the red centre to the green one
+    assert np.allclose(sample_linear(t, 0, 0.375, 0.25), (0.75, 0.25, 0))
+    # REPEAT: at u = 0 the left neighbour is the right column
+    assert np.allclose(sample_linear(t, 0, 0.0, 0.25), (0.5, 0.5, 0))
+
+
+def test_lod_of_a_quad_minified_two_to_one_is_one():
+    t = build_texture(np.zeros((64, 64, 4), np.uint8), "mipmap")
+    assert [int(w) for w in t.widths] == [64, 32, 16, 8, 4, 2, 1]
+    # 64 texels over 32 pixels: d(uv)/dx = 1/32 -> rho = 2 texels per pixel -> lambda = 1
+    assert level_of_detail(t, (1 / 32, 0.0, 0.0, 1 / 32)) == pytest.approx(1.0)
+
+
+def test_rendered_quad_minified_two_to_one_samples_mip_level_one():
+    t = build_texture(np.zeros((64, 64, 4), np.uint8), "mipmap")
+    levels = [np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])]
+    for level, colour in enumerate(levels):  # paint levels 0, 1, 2 flat green, red, blue
+        o, n = t.offsets[level], t.widths[level] * t.heights[level]
+        t.texels[o:o + n] = colour
+    # an NDC quad of -0.5..0.5 on a 64x64 framebuffer is 32x32 pixels, uv 0..1 over it
+    quad = vertex_array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]],
+                        [[0, 0], [1, 0], [1, 1], [0, 1]])
+    p, stats = draw((64, 64), quad, [0, 1, 2, 0, 2, 3], program=TEXTURED, tex=t)
+    assert stats.fragments == 32 * 32
+    drawn = p.framebuffer.color[16:48, 16:48]
+    assert np.allclose(drawn, [1, 0, 0], atol=1e-4)  # all level 1
+
+
+def test_texture_of_non_finite_uv_is_black_not_a_crash():
+    t = _tex2x2("mipmap")
+    assert texture(t, (math.nan, 0.5), (0.0, 0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0)
+    assert np.all(np.isfinite(texture(t, (1e30, -1e30), (1e30, 0.0, 0.0, 1e30))))
