@@ -386,6 +386,7 @@ def _parse_faces(r: _Records, src, n_pos, n_tex, n_nrm) -> dict:
     }
     totals = {"v": n_pos, "vt": n_tex, "vn": n_nrm}
     what = {"v": "vertex", "vt": "texture coordinate", "vn": "normal"}
+    plural = {"v": "vertices", "vt": "texture coordinates", "vn": "normals"}
     for key, (raw, absent) in zip(("v", "vt", "vn"), fields):
         if np.any((raw == 0) & ~absent):
             k = int(np.argmax((raw == 0) & ~absent))
@@ -398,7 +399,7 @@ def _parse_faces(r: _Records, src, n_pos, n_tex, n_nrm) -> dict:
             k = int(np.argmax(bad))
             total = totals[key]
             fail(k, f"{what[key]} index {int(raw[k])} in {r.f_tokens[k]!r} is out of range "
-                    f"({total} {what[key]}{'s' if total != 1 else ''} in the file"
+                    f"({total} {what[key] if total == 1 else plural[key]} in the file"
                     + (f", {int(base[k])} before this face)" if raw[k] < 0 else ")"))
         out[key] = np.where(absent, -1, index)
     return out
@@ -450,7 +451,7 @@ def _corner_fields(tokens: list[str], fail):
             values = np.zeros(0, np.int64)
         if values.size != n:
             bad = next((k for k, t in enumerate(text) if not _INT.match(t)), 0)
-            fail(bad, f"malformed index {column[bad]!r} in face vertex {tokens[bad]!r}")
+            fail(bad, f"malformed index {str(column[bad])!r} in face vertex {tokens[bad]!r}")
         result.append((values, absent))
     return result
 
