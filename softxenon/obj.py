@@ -620,23 +620,23 @@ def _load_materials(r: _Records, src, base_dir, warnings) -> dict[str, Material]
     materials: dict[str, Material] = {}
     for rest, line in r.mtllibs:
         where = f"{src.path}:{src.line_of(line)}"
-        for candidate in _mtllib_files(rest, base_dir):
-            if candidate.is_file():
-                for name, mat in load_mtl(candidate, warnings).items():
-                    materials[name] = mat
-                break
-        else:
-            warnings.append(f"{where}: material library {rest!r} not found in {base_dir}; "
-                            "using default materials")
+        for name in _mtllib_names(rest, base_dir):
+            path = base_dir / name
+            if path.is_file():
+                materials.update(load_mtl(path, warnings))  # later definitions win
+            else:
+                warnings.append(f"{where}: material library {name!r} not found in "
+                                f"{base_dir}; using default materials")
     return materials
 
 
-def _mtllib_files(rest: str, base_dir: pathlib.Path) -> list[pathlib.Path]:
-    """`mtllib a.mtl b.mtl` names several files, but a name may contain spaces: try the
-    whole rest of the line first, then each word."""
+def _mtllib_names(rest: str, base_dir: pathlib.Path) -> list[str]:
+    """`mtllib a.mtl b.mtl` names several files, but a name may contain spaces: if the
+    whole rest of the line names a file, that is the one; otherwise each word is one."""
     rest = rest.replace("\\", "/")
-    names = [rest] + (rest.split() if len(rest.split()) > 1 else [])
-    return [base_dir / n for n in names if n]
+    if not rest or (base_dir / rest).is_file():
+        return [rest] if rest else []
+    return rest.split()
 
 
 def _check_materials(r: _Records, src, materials, warnings):
