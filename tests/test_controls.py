@@ -1,0 +1,364 @@
+"""The viewer's controls (softxenon.viewer.controls): one test per row of the course
+report's control scheme, plus the keys the viewer adds.  Pure Python, no window, no numba."""
+
+import math
+
+import pytest
+
+from softxenon.viewer import controls as c
+from softxenon.viewer.controls import ViewerState
+
+DT = 0.2
+
+
+def close(a, b, tol=1e-9):
+    return all(abs(x - y) <= tol for x, y in zip(a, b, strict=True))
+
+
+def hold(state, keys, seconds=DT, steps=1):
+    for k in keys:
+        c.key_down(state, k)
+    for _ in range(steps):
+        c.update(state, seconds / steps)
+    for k in keys:
+        c.key_up(state, k)
+
+
+def fresh(**kw):
+    # looking 30 degrees down at yaw 0 (towards +x), so hfront differs from front
+    base = dict(position=(1.0, 2.0, 3.0), yaw=0.0, pitch=-30.0, speed=2.0)
+    base.update(kw)
+    return ViewerState(**base)
+
+
+# --- camera movement: along the horizontal front, not the view direction -----------------
+
+@pytest.mark.parametrize("key,expected", [
+    ("W", (1.4, 2.0, 3.0)),   # forward: +x at yaw 0, and no descent despite the pitch
+    ("S", (0.6, 2.0, 3.0)),   # backward
+    ("A", (1.0, 2.0, 2.6)),   # left: -right = -cross(hfront, y) = -z at yaw 0
+    ("D", (1.0, 2.0, 3.4)),   # right
+    ("E", (1.0, 2.4, 3.0)),   # up: world y
+    ("Q", (1.0, 1.6, 3.0)),   # down
+])
+def test_camera_movement(key, expected):
+    s = fresh()
+    hold(s, [key])
+    assert close(s.position, expected), s.position
+
+
+def test_forward_follows_yaw_and_ignores_pitch():
+    s = fresh(yaw=-90.0, pitch=60.0)  # looking up, towards -z
+    hold(s, ["W"])
+    assert close(s.position, (1.0, 2.0, 2.6))
+
+
+def test_hfront_is_normalized_projection_of_front():
+    s = fresh(yaw=33.0, pitch=-71.0)
+    f, hf = s.front(), s.hfront()
+    n = math.hypot(f[0], f[2])
+    assert close(hf, (f[0] / n, 0.0, f[2] / n))
+    assert close(s.right(), (-hf[2], 0.0, hf[0]))
+
+
+def test_movement_speed_is_independent_of_frame_rate():
+    a, b = fresh(), fresh()
+    hold(a, ["W", "D", "E", "I"], seconds=0.4, steps=1)
+    hold(b, ["W", "D", "E", "I"], seconds=0.4, steps=40)
+    assert close(a.position, b.position) and close(a.light_position, b.light_position)
+
+
+def test_a_stall_is_clamped():
+    s = fresh()
+    hold(s, ["E"], seconds=10.0)
+    assert close(s.position, (1.0, 2.0 + 2.0 * c.MAX_DT, 3.0))
+
+
+def test_opposite_keys_cancel():
+    s = fresh()
+    hold(s, ["W", "S", "A", "D"])
+    assert close(s.position, (1.0, 2.0, 3.0))
+
+
+def test_released_key_stops():
+    s = fresh()
+    hold(s, ["W"])
+    c.update(s, DT)
+    assert close(s.position, (1.4, 2.0, 3.0))
+
+
+# --- zoom --------------------------------------------------------------------------------
+
+def test_scroll_up_zooms_in_and_down_out():
+    s = fresh(fov=45.0)
+    c.scroll(s, 1)
+    assert s.fov == 44.0
+    c.scroll(s, -3)
+    assert s.fov == 47.0
+
+
+def test_zoom_is_clamped():
+    s = fresh(fov=45.0)
+    c.scroll(s, 100)
+    assert s.fov == c.FOV_MIN
+    c.scroll(s, -500)
+    assert s.fov == c.FOV_MAX
+
+
+# --- the light: relative to the world origin, not the view -------------------------------
+
+@pytest.mark.parametrize("key,delta", [
+    ("I", (0, 0, -1)), ("K", (0, 0, 1)),   # forward / backward
+    ("J", (-1, 0, 0)), ("L", (1, 0, 0)),   # left / right
+    ("O", (0, 1, 0)), ("U", (0, -1, 0)),   # up / down
+])
+@pytest.mark.parametrize("yaw", [0.0, -90.0, 137.0])
+def test_light_movement(key, delta, yaw):
+    s = fresh(yaw=yaw, light_position=(1.0, 1.0, 1.0))
+    hold(s, [key])
+    assert close(s.light_position, tuple(1.0 + 0.4 * d for d in delta))
+    assert close(s.position, (1.0, 2.0, 3.0))  # the camera did not move
+
+
+# --- lighting keys, colour keys, colour and coefficient values --------------------------
+
+@pytest.mark.parametrize("key,component", [("KP_1", "ambient"), ("KP_2", "diffuse"), ("KP_3", "specular"),
+                                           ("1", "ambient"), ("2", "diffuse"), ("3", "specular"),
+                                           ("KP_0", "shininess"), ("0", "shininess")])
+def test_lighting_keys_select(key, component):
+    s = fresh(selected="specular" if component == "ambient" else "ambient")
+    c.key_down(s, key)
+    assert s.selected == component
+    c.key_up(s, key)
+    assert s.selected == component  # the selection stays
+
+
+@pytest.mark.parametrize("lighting_key,component", [("KP_1", "ambient"), ("KP_2", "diffuse"), ("KP_3", "specular")])
+@pytest.mark.parametrize("colour_key,channel", [("R", 0), ("G", 1), ("B", 2)])
+@pytest.mark.parametrize("arrow,sign", [("UP", 1), ("DOWN", -1)])
+def test_colour_values(lighting_key, component, colour_key, channel, arrow, sign):
+    """Lighting Key + Color Key + UP/DOWN: that channel of that LIGHT colour."""
+    s = fresh(**{f"light_{comp}": (1.0, 1.0, 1.0) for comp in c.COMPONENTS})
+    hold(s, [lighting_key, colour_key, arrow])
+    expected = [1.0, 1.0, 1.0]
+    expected[channel] += sign * c.COLOUR_RATE * DT
+    assert close(s.light_colour(component), expected)
+    for other in c.COMPONENTS:
+        if other != component:
+            assert s.light_colour(other) == (1.0, 1.0, 1.0)
+        assert s.offset(other) == (0.0, 0.0, 0.0)  # the material did not change
+
+
+@pytest.mark.parametrize("lighting_key,component", [("KP_1", "ambient"), ("KP_2", "diffuse"), ("KP_3", "specular")])
+@pytest.mark.parametrize("colour_key,channel", [("R", 0), ("G", 1), ("B", 2)])
+@pytest.mark.parametrize("arrow,sign", [("RIGHT", 1), ("LEFT", -1)])
+def test_coefficient_values(lighting_key, component, colour_key, channel, arrow, sign):
+    """Lighting Key + Color Key + RIGHT/LEFT: that channel of that material COEFFICIENT."""
+    s = fresh()
+    hold(s, [lighting_key, colour_key, arrow])
+    expected = [0.0, 0.0, 0.0]
+    expected[channel] = sign * c.COEFFICIENT_RATE * DT
+    assert close(s.offset(component), expected)
+    for other in c.COMPONENTS:
+        if other != component:
+            assert s.offset(other) == (0.0, 0.0, 0.0)
+        assert s.light_colour(other) == (1.0, 1.0, 1.0)  # the light did not change
+
+
+def test_selection_persists_between_chords():
+    s = fresh()
+    c.key_down(s, "KP_2")
+    c.key_up(s, "KP_2")
+    hold(s, ["G", "UP"])
+    assert close(s.light_diffuse, (1.0, 1.0 + c.COLOUR_RATE * DT, 1.0))
+
+
+def test_arrows_without_colour_key_do_nothing():
+    s = fresh()
+    before = s.to_dict()
+    hold(s, ["KP_1", "UP", "RIGHT"])
+    after = s.to_dict()
+    assert {k: v for k, v in after.items() if k != "selected"} == {k: v for k, v in before.items() if k != "selected"}
+
+
+def test_two_colour_keys_change_both_channels():
+    s = fresh()
+    hold(s, ["KP_3", "R", "B", "DOWN"])
+    d = c.COLOUR_RATE * DT
+    assert close(s.light_specular, (1.0 - d, 1.0, 1.0 - d))
+
+
+def test_colour_and_coefficient_ranges():
+    s = fresh()
+    hold(s, ["KP_1", "R", "UP"], seconds=20.0, steps=100)
+    assert s.light_ambient[0] == c.COLOUR_MAX
+    hold(s, ["KP_1", "R", "DOWN"], seconds=20.0, steps=100)
+    assert s.light_ambient[0] == c.COLOUR_MIN
+    hold(s, ["KP_1", "R", "RIGHT"], seconds=20.0, steps=100)
+    assert s.ambient_offset[0] == 1.0
+    hold(s, ["KP_1", "R", "LEFT"], seconds=20.0, steps=100)
+    assert s.ambient_offset[0] == -1.0
+    assert c.edited_coefficient((0.5, 0.5, 0.5), s.ambient_offset) == (0.0, 0.5, 0.5)
+    assert c.edited_coefficient((0.5, 0.5, 0.5), (0.9, 0.0, -0.2)) == (1.0, 0.5, 0.3)
+
+
+# --- shininess ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("key", ["KP_0", "0"])
+def test_shininess_up_and_down(key):
+    s = fresh()
+    hold(s, [key, "UP"], seconds=1.0, steps=4)
+    assert s.shininess_factor == pytest.approx(2.0 ** c.SHININESS_DOUBLINGS)
+    hold(s, [key, "DOWN"], seconds=2.0, steps=7)
+    assert s.shininess_factor == pytest.approx(2.0 ** -c.SHININESS_DOUBLINGS)
+    assert s.light_ambient == (1.0, 1.0, 1.0) and s.ambient_offset == (0.0, 0.0, 0.0)
+
+
+def test_shininess_range():
+    s = fresh()
+    hold(s, ["KP_0", "UP"], seconds=100.0, steps=400)
+    assert c.edited_shininess(32.0, s.shininess_factor) == c.SHININESS_MAX
+    hold(s, ["KP_0", "DOWN"], seconds=100.0, steps=400)
+    assert c.edited_shininess(32.0, s.shininess_factor) == c.SHININESS_MIN
+    assert c.edited_shininess(0.0, 1.0) == 0.0  # unedited: the object's own value, as is
+
+
+def test_shininess_ignores_colour_keys():
+    s = fresh()
+    hold(s, ["KP_0", "R", "UP"])
+    assert s.light_ambient == (1.0, 1.0, 1.0) and s.shininess_factor > 1.0
+
+
+# --- keys the report does not name -------------------------------------------------------
+
+def test_shading_switch():
+    s = fresh(shading="phong")
+    c.key_down(s, "F")
+    assert s.shading == "gouraud"
+    c.key_up(s, "F")
+    c.key_down(s, "F")
+    assert s.shading == "phong"
+
+
+def test_help_screenshot_quit():
+    s = fresh()
+    for k in ("H", "F1"):
+        c.key_down(s, k)
+        assert s.help_visible
+        c.key_down(s, k)
+        assert not s.help_visible
+    c.key_down(s, "P")
+    c.key_down(s, "F12")
+    assert c.take_requests(s) == ["screenshot", "screenshot"] and c.take_requests(s) == []
+    c.key_down(s, "ESCAPE")
+    assert not s.running
+
+
+def test_mouse_look_only_when_enabled():
+    s = fresh(yaw=0.0, pitch=0.0)
+    c.mouse_move(s, 100, 50)
+    assert (s.yaw, s.pitch) == (0.0, 0.0)
+    c.mouse_button(s, "RIGHT", True)
+    c.mouse_move(s, 100, 50)  # right and down: yaw up, pitch down
+    assert s.yaw == pytest.approx(10.0) and s.pitch == pytest.approx(-5.0)
+    c.mouse_button(s, "RIGHT", False)
+    c.mouse_move(s, 100, 50)
+    assert s.yaw == pytest.approx(10.0)
+    c.key_down(s, "M")
+    c.mouse_move(s, -100, 0)
+    assert s.yaw == pytest.approx(0.0)
+    c.key_down(s, "M")
+    assert not s.looking
+
+
+def test_pitch_is_clamped():
+    s = fresh(pitch=0.0, mouse_look=True)
+    c.mouse_move(s, 0, -100000)
+    assert s.pitch == c.PITCH_LIMIT
+    c.mouse_move(s, 0, 100000)
+    assert s.pitch == -c.PITCH_LIMIT
+
+
+def test_focus_lost_releases_keys():
+    s = fresh()
+    c.key_down(s, "W")
+    c.mouse_button(s, "RIGHT", True)
+    c.focus_lost(s)
+    c.update(s, DT)
+    assert s.position == (1.0, 2.0, 3.0) and not s.looking
+
+
+def test_resize_and_pause():
+    s = fresh()
+    c.resize(s, 320, 240)
+    assert (s.width, s.height, s.paused) == (320, 240, False)
+    c.resize(s, 0, 0)
+    assert s.paused
+
+
+def test_key_names_are_case_insensitive():
+    s = fresh()
+    c.key_down(s, "w")
+    c.update(s, DT)
+    c.key_up(s, "w")
+    assert close(s.position, (1.4, 2.0, 3.0)) and not s.held
+
+
+# --- to and from the scene ---------------------------------------------------------------
+
+def make_scene():
+    from softxenon.scene import Camera, Light, Scene
+    return Scene(size=(640, 480), shading="phong",
+                 camera=Camera(position=(0.0, 4.2, 6.5), target=(0.0, -0.2, -5.0), fov=45.0),
+                 light=Light(position=(-3.0, 4.0, -1.0)))
+
+
+def test_from_scene_reproduces_the_camera():
+    from softxenon import transforms
+    scene = make_scene()
+    s = c.from_scene(scene)
+    assert (s.width, s.height, s.shading, s.fov) == (640, 480, "phong", 45.0)
+    view = scene.camera.view_matrix()
+    c.apply_to_scene(s, scene)
+    assert abs(scene.camera.view_matrix() - view).max() < 1e-12
+    assert scene.light.position == (-3.0, 4.0, -1.0)
+    assert abs(transforms.look_at(s.position, s.target(), (0, 1, 0)) - view).max() < 1e-12
+
+
+def test_apply_to_scene_updates_draws_in_place():
+    import numpy as np
+    from softxenon.scene import Draw, MaterialParams
+
+    scene = make_scene()
+    s = c.from_scene(scene)
+    lit = Draw("ship", None, None, np.eye(4), MaterialParams((0.1, 0.2, 0.3), (0.5,) * 3, (0.9,) * 3, 48.0), None, "nearest")
+    marker = Draw("light", None, None, np.eye(4), MaterialParams(), None, "nearest", unlit=True)
+    draws = [lit, marker]
+    c.apply_to_scene(s, scene, draws)
+    assert lit.material == MaterialParams((0.1, 0.2, 0.3), (0.5,) * 3, (0.9,) * 3, 48.0)
+    assert close(marker.model[:3, 3], (-3.0, 4.0, -1.0))
+    hold(s, ["KP_1", "R", "RIGHT"])
+    hold(s, ["KP_2", "DOWN", "G"])
+    hold(s, ["L"])
+    hold(s, ["KP_0", "UP"], seconds=1.0, steps=4)
+    c.key_down(s, "F")
+    c.resize(s, 100, 50)
+    c.apply_to_scene(s, scene, draws)
+    assert close(lit.material.ambient, (0.2, 0.2, 0.3))
+    assert lit.material.shininess == pytest.approx(96.0)
+    assert lit.base_material.ambient == (0.1, 0.2, 0.3)
+    assert close(marker.model[:3, 3], s.light_position) and s.light_position[0] > -3.0
+    assert close(marker.colour, (1.0, 0.9, 1.0)) and scene.light.diffuse == marker.colour
+    assert scene.shading == "gouraud" and scene.size == (100, 50)
+    c.resize(s, 0, 0)
+    c.apply_to_scene(s, scene, draws)
+    assert scene.size == (100, 50)  # a minimised window keeps the last size
+
+
+def test_state_round_trips_through_json():
+    import json
+    s = fresh()
+    hold(s, ["KP_2", "R", "UP"])
+    c.key_down(s, "W")
+    t = ViewerState.from_dict(json.loads(json.dumps(s.to_dict())))
+    assert t == s
