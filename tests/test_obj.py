@@ -1,6 +1,7 @@
 """The OBJ loader (softxenon.obj): one small OBJ per rule, hand-computed expectations."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -391,3 +392,33 @@ def test_stats_keys():
                 "lines", "points", "unknown_records", "groups", "nonfinite_values"):
         assert key in s
     assert s["unique_vertices"] == 4 and s["triangles"] == 2
+
+
+def sphere_obj(stacks: int, slices: int) -> str:
+    """A UV sphere as OBJ text: a (stacks+1) x (slices+1) grid of v/vt/vn, two triangles
+    per grid cell (the pole rows give degenerate ones), `f a/a/a b/b/b c/c/c`."""
+    theta = np.repeat(np.linspace(0, np.pi, stacks + 1), slices + 1)
+    phi = np.tile(np.linspace(0, 2 * np.pi, slices + 1), stacks + 1)
+    xyz = np.stack([np.sin(theta) * np.cos(phi), np.cos(theta), np.sin(theta) * np.sin(phi)], 1)
+    uv = np.stack([phi / (2 * np.pi), 1 - theta / np.pi], 1)
+    i, j = np.meshgrid(np.arange(stacks), np.arange(slices), indexing="ij")
+    a = (i * (slices + 1) + j + 1).ravel()
+    b, c, d = a + slices + 1, a + slices + 2, a + 1
+    faces = np.stack([np.stack([a, b, c], 1), np.stack([a, c, d], 1)], 1).reshape(-1, 3)
+    out = ["v %.6f %.6f %.6f" % tuple(p) for p in xyz]
+    out += ["vt %.6f %.6f" % tuple(t) for t in uv]
+    out += ["vn %.6f %.6f %.6f" % tuple(p) for p in xyz]
+    out += ["f %d/%d/%d %d/%d/%d %d/%d/%d" % (x, x, x, y, y, y, z, z, z) for x, y, z in faces]
+    return "\n".join(out) + "\n"
+
+
+def test_70k_triangle_sphere_loads_fast(tmp_path):
+    path = tmp_path / "sphere.obj"
+    path.write_text(sphere_obj(150, 234))
+    start = time.perf_counter()
+    m = load_obj(path)
+    elapsed = time.perf_counter() - start
+    assert m.stats["triangles"] == 2 * 150 * 234 == 70200
+    # every grid point is its own v/vt/vn triple and differs from the others in uv
+    assert m.stats["unique_vertices"] == 151 * 235
+    assert elapsed < 3.0, f"70k triangles took {elapsed:.2f} s (measured ~0.4 s, docs/loader.md)"

@@ -15,9 +15,10 @@ RED, GREEN, BLUE, WHITE = (255, 0, 0), (0, 255, 0), (0, 0, 255), (255, 255, 255)
 
 
 def _shared_models() -> Path:
-    env = os.environ.get("SOFTXENON_SHARED")
-    base = Path(env) if env else Path(__file__).resolve().parents[2] / "shared"
-    return base / "models"
+    env = os.environ.get("SOFTXENON_SHARED")  # the "shared" folder, or its "models" folder
+    if env:
+        return Path(env) / "models" if (Path(env) / "models").is_dir() else Path(env)
+    return Path(__file__).resolve().parents[2] / "shared" / "models"
 
 
 def _two_by_two(mode="RGB"):
