@@ -10,6 +10,8 @@ allocates nothing.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,9 +49,12 @@ class Buffers:
 
 
 class Pipeline:
-    def __init__(self, width: int, height: int):
+    def __init__(self, width: int, height: int, threads: int | None = None):
         self.framebuffer = Framebuffer(width, height)
         self.buffers = Buffers()
+        # the raster kernel releases the GIL, so plain threads run it on every core
+        self.threads = max(1, threads or int(os.environ.get("SOFTXENON_THREADS", 0)) or os.cpu_count() or 1)
+        self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="softxenon-raster") if self.threads > 1 else None
 
     def resize(self, width: int, height: int):
         if (width, height) != (self.framebuffer.width, self.framebuffer.height):
@@ -91,7 +96,12 @@ class Pipeline:
         bbox = buf.get("bbox", cap, (4,), np.int64)
         kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, vid, xy, z, inv_w, bbox)
         stats.triangles_set_up = kept
-        # 4. rasterize, depth test, fragment shader
-        stats.fragments = linked.draw_triangles(kept, vid, xy, z, inv_w, bbox, var, uniforms, texture,
-                                                fb.color, fb.depth)
+        # 4. rasterize, depth test, fragment shader: row bands shared out between threads
+        args = (kept, vid, xy, z, inv_w, bbox, var, uniforms, texture, fb.color, fb.depth)
+        n = self.threads if kept * 3 > self.threads else 1  # a few triangles: not worth a thread
+        if n == 1:
+            stats.fragments = linked.draw_triangles(*args, 0, 1)
+        else:
+            jobs = [self._pool.submit(linked.draw_triangles, *args, k, n) for k in range(n)]
+            stats.fragments = sum(j.result() for j in jobs)
         return stats

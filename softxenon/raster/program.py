@@ -70,7 +70,7 @@ def _pipeline_source() -> str:
 def module_source(program) -> str:
     (vmod, vname), (fmod, fname) = _ref(program.vertex), _ref(program.fragment)
     templates = [inspect.getsource(vertex.run_vertex_shader), inspect.getsource(rasterize.draw_triangles)]
-    body = "\n\n".join("@njit(cache=True)\n" + t for t in templates)
+    body = "\n\n".join("@njit(cache=True, nogil=True)\n" + t for t in templates)  # nogil: threads
     return f'''"""Shader program {program.name!r}, linked by softxenon.raster.program: do not edit."""
 from softxenon.raster.vertex import *  # noqa: F401,F403  the stage modules' helpers
 from softxenon.raster.rasterize import *  # noqa: F401,F403
@@ -79,8 +79,9 @@ from {vmod} import {vname} as _vertex_source
 from {fmod} import {fname} as _fragment_source
 
 # plain functions are compiled here; ones already jitted are used as they are
-vertex_shader = _vertex_source if hasattr(_vertex_source, "py_func") else njit(_vertex_source)
-fragment_shader = _fragment_source if hasattr(_fragment_source, "py_func") else njit(_fragment_source)
+# inlined into the loops (numba IR inlining): no call, no reference counting per pixel
+vertex_shader = njit(inline="always")(getattr(_vertex_source, "py_func", _vertex_source))
+fragment_shader = njit(inline="always")(getattr(_fragment_source, "py_func", _fragment_source))
 
 
 {body}

@@ -78,14 +78,12 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
 
 @njit(cache=True, inline="always")
 def texel(tex, level, x, y):
-    """Texel (x, y) of a level with REPEAT wrapping (Python's % is never negative)."""
-    w = tex.widths[level]
-    h = tex.heights[level]
-    i = tex.offsets[level] + (y % h) * w + (x % w)
+    """Texel (x, y) of a level; x and y must already be wrapped into the level."""
+    i = tex.offsets[level] + y * tex.widths[level] + x
     return tex.texels[i, 0], tex.texels[i, 1], tex.texels[i, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_nearest(tex, level, u, v):
     # REPEAT first (fract), so that huge uv never overflow an integer
     w = tex.widths[level]
@@ -95,20 +93,31 @@ def sample_nearest(tex, level, u, v):
     return texel(tex, level, x, y)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_linear(tex, level, u, v):
-    s = (u - math.floor(u)) * tex.widths[level] - 0.5  # REPEAT; texel centres at +0.5
-    t = (v - math.floor(v)) * tex.heights[level] - 0.5
-    x0 = math.floor(s)
-    y0 = math.floor(t)
-    fx = s - x0
-    fy = t - y0
-    x0 = int(x0)
-    y0 = int(y0)
+    w = tex.widths[level]
+    h = tex.heights[level]
+    s = (u - math.floor(u)) * w - 0.5  # REPEAT first; texel centres at +0.5
+    t = (v - math.floor(v)) * h - 0.5
+    fs = math.floor(s)
+    ft = math.floor(t)
+    fx = s - fs
+    fy = t - ft
+    # s is in [-0.5, w - 0.5), so the left texel is -1..w-1: wrap with a compare, not a %
+    x0 = int(fs)
+    y0 = int(ft)
+    if x0 < 0:
+        x0 += w
+    if y0 < 0:
+        y0 += h
+    x0 = min(x0, w - 1)
+    y0 = min(y0, h - 1)
+    x1 = x0 + 1 if x0 + 1 < w else 0
+    y1 = y0 + 1 if y0 + 1 < h else 0
     r00, g00, b00 = texel(tex, level, x0, y0)
-    r10, g10, b10 = texel(tex, level, x0 + 1, y0)
-    r01, g01, b01 = texel(tex, level, x0, y0 + 1)
-    r11, g11, b11 = texel(tex, level, x0 + 1, y0 + 1)
+    r10, g10, b10 = texel(tex, level, x1, y0)
+    r01, g01, b01 = texel(tex, level, x0, y1)
+    r11, g11, b11 = texel(tex, level, x1, y1)
     w00 = (1 - fx) * (1 - fy)
     w10 = fx * (1 - fy)
     w01 = (1 - fx) * fy
@@ -118,7 +127,7 @@ def sample_linear(tex, level, u, v):
             w00 * b00 + w10 * b10 + w01 * b01 + w11 * b11)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def level_of_detail(tex, duv):
     """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels."""
     w = tex.widths[0]
@@ -132,7 +141,7 @@ def level_of_detail(tex, duv):
     return math.log2(rho)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def texture(tex, uv, duv):
     """GLSL's texture(sampler, uv): ``duv`` = (du/dx, dv/dx, du/dy, dv/dy), the screen-space
     derivatives of uv that a GPU takes from the 2x2 pixel quad; the rasterizer supplies them."""
