@@ -15,9 +15,12 @@
     depth     z_window = z_ndc * 0.5 + 0.5, in [0, 1]; cleared to 1.0; test LESS
     winding   counter-clockwise in window space (y up) is the front face
     fill      a pixel centre exactly on an edge belongs to the triangle only if the
-              edge is a TOP edge (horizontal, interior below it) or a LEFT edge
-              (interior to its right): two triangles sharing an edge never both
-              draw a pixel on it, and never both skip it
+              edge is a BOTTOM edge (horizontal, interior above it, y up) or a
+              LEFT edge (interior to its right): two triangles sharing an edge
+              never both draw a pixel on it, and never both skip it.  This is
+              Mesa llvmpipe's rule in GL window coordinates (gallium's top-left
+              rule, whose y runs the other way; measured in an FBO, see
+              reference/README.md)
     sub-pixel vertices snap to 1/256 pixel (SUBPIXEL_BITS), edge functions are int64
     texture   uv (0, 0) is the texture's first row = the image's BOTTOM row: the one
               vertical flip happens in softxenon.textures.image_to_texture; wrapping
@@ -46,7 +49,9 @@ FILTER_CODES = {"nearest": FILTER_NEAREST, "linear": FILTER_LINEAR, "mipmap": FI
 
 
 def is_top_left(dx: int, dy: int) -> bool:
-    """Top-left rule for an edge of a counter-clockwise triangle in window space (y up):
-    going counter-clockwise, a left edge runs downwards (dy < 0) and a top edge runs
-    right-to-left (dy == 0, dx < 0).  Used by the rasterizer (a jitted copy of this)."""
-    return dy < 0 or (dy == 0 and dx < 0)
+    """Fill rule for an edge of a counter-clockwise triangle in window space (y up), as
+    llvmpipe applies it: going counter-clockwise, a left edge runs downwards (dy < 0)
+    and a bottom edge runs left-to-right (dy == 0, dx > 0); centres on those are in.
+    (The name is the D3D/gallium one, whose y points down.)  Used by the rasterizer
+    (a jitted copy of this)."""
+    return dy < 0 or (dy == 0 and dx > 0)

@@ -14,7 +14,7 @@ For an edge from a to b, the edge function of a point p is
     E(p) = (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
 
 computed exactly in int64 on the 1/256-pixel grid.  E > 0 on the inside of a
-counter-clockwise triangle; a pixel centre with E == 0 is inside only on a top or left
+counter-clockwise triangle; a pixel centre with E == 0 is inside only on a bottom or left
 edge (conventions.is_top_left), so shared edges are drawn exactly once.  The three edge
 functions, divided by twice the area, are the screen-space barycentrics l0, l1, l2:
 
@@ -41,8 +41,8 @@ fragment_shader = None  # bound to the program's fragment shader by program.link
 
 @njit(cache=True, inline="always")
 def top_left_bias(dx, dy):
-    """0 for a top or left edge (a centre on it is inside), -1 otherwise (see conventions)."""
-    if dy < 0 or (dy == 0 and dx < 0):
+    """0 for a bottom or left edge (a centre on it is inside), -1 otherwise (see conventions)."""
+    if dy < 0 or (dy == 0 and dx > 0):
         return 0
     return -1
 
