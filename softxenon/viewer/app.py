@@ -1,0 +1,237 @@
+"""``softxenon view [SCENE]``: the interactive viewer (also what ``softxenon`` alone runs).
+
+The loop: poll events -> :func:`controls.update` with the frame time -> if anything a
+frame depends on changed, :func:`controls.apply_to_scene` and one CPU render (one
+Renderer and one prepared draw list for the whole session) -> the readout overlay on a
+copy -> the window.  When nothing changes, nothing is re-rendered (``--continuous``
+renders every frame anyway, e.g. to measure the frame rate).
+
+Test hook: with ``SOFTXENON_VIEWER_STATE_FILE=path.json`` in the environment, every
+frame shown also writes ``path.frame.png`` (the CPU frame), ``path.shown.png`` (what was
+uploaded: the frame plus the overlay), ``path.window.png`` (the window's back buffer,
+read with glReadPixels before swapping) and then ``path.json`` (the ViewerState, the
+frame number and the SHA-256 of each image's pixels, so a reader can tell the files
+belong together).  With the hook on, any change of the state (a key let go, too) shows
+and dumps a frame.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from softxenon.commands import save_png
+from softxenon.viewer import controls, overlay
+
+STATE_FILE_ENV = "SOFTXENON_VIEWER_STATE_FILE"
+
+
+def configure(parser):
+    parser.add_argument("scene", nargs="?", default=None,
+                        help="a scene file (.toml) or an OBJ model; default: the bundled Xenon scene")
+    parser.add_argument("--size", default=None, metavar="WxH",
+                        help="initial window size, e.g. 800x600 (default: the scene's)")
+    parser.add_argument("--shading", choices=("phong", "gouraud"), default=None,
+                        help="initial lighting model (default: the scene's); F switches")
+    parser.add_argument("--speed", type=float, default=None, metavar="UNITS",
+                        help="camera and light speed, units per second (default: a quarter of the "
+                             "camera's distance to its target)")
+    parser.add_argument("--no-overlay", action="store_true", help="hide the readout (H still shows help)")
+    parser.add_argument("--continuous", action="store_true",
+                        help="render every frame even when nothing changes (to measure the frame rate)")
+    parser.add_argument("--frames", type=int, default=None, metavar="N",
+                        help="quit after rendering N frames (with --continuous: a benchmark)")
+    parser.add_argument("--screenshot-dir", default=".", metavar="DIR",
+                        help="where P / F12 saves screenshots (default: the current folder)")
+
+
+class _Events:
+    """Routes the window's translated events into the state."""
+
+    def __init__(self, state):
+        self.state = state
+
+    def key(self, name, pressed):
+        (controls.key_down if pressed else controls.key_up)(self.state, name)
+
+    def scroll(self, dy):
+        controls.scroll(self.state, dy)
+
+    def cursor(self, dx, dy):
+        controls.mouse_move(self.state, dx, dy)
+
+    def button(self, name, pressed):
+        controls.mouse_button(self.state, name, pressed)
+
+    def resize(self, w, h):
+        controls.resize(self.state, w, h)
+
+    def focus(self, focused):
+        if not focused:
+            controls.focus_lost(self.state)
+
+
+class FrameRate:
+    """Frames per second over the last second or so of rendered frames (time from one
+    rendered frame to the next while rendering continuously; the render time otherwise)."""
+
+    def __init__(self):
+        self.times = []  # seconds per frame
+        self.total_frames, self.total_time = 0, 0.0
+
+    def add(self, seconds):
+        self.times.append(seconds)
+        self.total_frames += 1
+        self.total_time += seconds
+        while len(self.times) > 1 and sum(self.times[1:]) > 1.0:
+            self.times.pop(0)
+
+    @property
+    def fps(self):
+        return len(self.times) / sum(self.times) if self.times and sum(self.times) > 0 else None
+
+    @property
+    def mean_fps(self):
+        return self.total_frames / self.total_time if self.total_time > 0 else None
+
+
+def _sha(image) -> str:
+    return hashlib.sha256(image.tobytes()).hexdigest()
+
+
+def _dump(path: Path, state, frame, shown, window, number, fps, scene):
+    stem = str(path.with_suffix(""))
+    save_png(frame, stem + ".frame.png")
+    save_png(shown, stem + ".shown.png")
+    if window is not None:
+        save_png(window, stem + ".window.png")
+    d = {"frame": number, "fps": fps, "state": state.to_dict(), "scene": str(scene.path) if scene.path else None,
+         "sha256": {"frame": _sha(frame), "shown": _sha(shown), "window": _sha(window) if window is not None else None}}
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(d))
+    os.replace(tmp, path)
+
+
+def _screenshot(frame, directory) -> Path:
+    directory = Path(directory)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = directory / f"softxenon-{stamp}.png"
+    n = 1
+    while path.exists():
+        n += 1
+        path = directory / f"softxenon-{stamp}-{n}.png"
+    return save_png(frame, path)
+
+
+def _splash(state, text):
+    import numpy as np
+    frame = np.zeros((max(state.height, 1), max(state.width, 1), 3), np.uint8)
+    overlay.blend(frame, overlay.text_patch(text), 6, 6)
+    return frame
+
+
+def run(args) -> int:
+    from softxenon.commands import scene_from_args
+    from softxenon.errors import SoftxenonError
+    from softxenon.viewer.window import Window
+
+    scene = scene_from_args(args)
+    state = controls.from_scene(scene, speed=args.speed)
+    if args.frames is not None and args.frames < 1:
+        raise SoftxenonError("--frames must be at least 1")
+    if not Path(args.screenshot_dir).is_dir():
+        raise SoftxenonError(f"--screenshot-dir {args.screenshot_dir}: not a folder")
+    hook = os.environ.get(STATE_FILE_ENV)
+    hook = Path(hook) if hook else None
+
+    events = _Events(state)
+    window = Window(state.width, state.height, "softxenon", events)
+    try:
+        return _loop(args, scene, state, window, hook)
+    finally:
+        window.close()
+
+
+def _loop(args, scene, state, window, hook) -> int:
+    from softxenon.render import Renderer
+    from softxenon.scene import prepare
+
+    print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
+          file=sys.stderr, flush=True)
+    controls.resize(state, *window.framebuffer_size())
+    window.show(_splash(state, "softxenon: loading the scene and compiling the shaders..."))
+    window.poll()
+
+    renderer = Renderer()
+    draws = prepare(scene, renderer.resources)
+    rate = FrameRate()
+    frame = None
+    last_key = last_text = last_dumped = None
+    last_render_end = None
+    frames = 0
+    previous = time.perf_counter()
+    while True:
+        window.poll()
+        now = time.perf_counter()
+        controls.update(state, now - previous)
+        previous = now
+        if not state.running or window.should_close():
+            break
+        window.capture_cursor(state.mouse_look)
+        for request in controls.take_requests(state):
+            if request == "screenshot" and frame is not None:
+                path = _screenshot(frame, args.screenshot_dir)
+                print(f"softxenon: screenshot saved to {path.resolve()}", flush=True)
+        if state.paused:  # minimised or zero-sized: nothing to draw until it comes back
+            last_render_end = None
+            window.poll(0.1)
+            previous = time.perf_counter()
+            continue
+
+        key = controls.render_key(state)
+        rendered = False
+        if frame is None or key != last_key or args.continuous:
+            start = time.perf_counter()
+            controls.apply_to_scene(state, scene, draws)
+            frame = renderer.render(scene, draws=draws)
+            end = time.perf_counter()
+            # continuous rendering: frame-to-frame time; otherwise the time this frame took
+            rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
+            last_render_end = end
+            last_key = key
+            rendered = True
+            frames += 1
+
+        fps = rate.fps
+        text = None if args.no_overlay else (overlay.readout_text(state, fps), state.help_visible)
+        dumped = state.to_dict() if hook is not None else None  # the hook also reports key-ups
+        if rendered or text != last_text or dumped != last_dumped:
+            shown = frame if text is None and not state.help_visible else overlay.compose(
+                frame, state, fps) if text is not None else _help_only(frame, state)
+            pixels = window.show(shown, readback=hook is not None)
+            last_text, last_dumped = text, dumped
+            if fps and rendered:
+                window.set_title(f"softxenon - {fps:.1f} fps - {state.shading}")
+            if hook is not None:
+                _dump(hook, state, frame, shown, pixels, frames, fps, scene)
+        if args.frames is not None and frames >= args.frames:
+            break
+        if not rendered and not args.continuous:
+            window.poll(0.02)  # idle: wait for an event instead of spinning
+
+    if rate.mean_fps:
+        w, h = scene.size
+        print(f"softxenon: {rate.total_frames} frames rendered, {rate.mean_fps:.1f} fps "
+              f"({1000.0 / rate.mean_fps:.0f} ms per frame, last size {w}x{h}, {scene.shading})",
+              file=sys.stderr, flush=True)
+    return 0
+
+
+def _help_only(frame, state):
+    out = frame.copy()
+    overlay.blend(out, overlay.text_patch(overlay.help_text()), 6, 6)
+    return out

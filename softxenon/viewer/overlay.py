@@ -1,0 +1,97 @@
+"""Text drawn over a frame: the readout (FPS, shading, the selected component, shininess)
+and the help screen.  Pillow draws each block of text once into a small RGBA patch (with a
+dark translucent box behind it); the patch is cached by its text and alpha-blended into
+a copy of the frame with numpy, so the CPU frame itself is never touched."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from softxenon.viewer import controls
+
+PAD = 4
+LINE = 13  # pixels per line
+BOX_ALPHA = 160
+
+
+@lru_cache(maxsize=4)
+def _font(size: int = 11):
+    from PIL import ImageFont
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: a fixed bitmap font
+        return ImageFont.load_default()
+
+
+@lru_cache(maxsize=32)
+def text_patch(text: str, colour=(235, 235, 235)) -> np.ndarray:
+    """A (h, w, 4) uint8 RGBA patch with ``text`` on a translucent dark box."""
+    from PIL import Image, ImageDraw
+
+    font = _font()
+    lines = [line.split("\t") for line in text.split("\n")]
+    col = max((int(font.getlength(parts[0])) for parts in lines if len(parts) > 1), default=0) + 12
+    width = max(int(font.getlength(p[0])) if len(p) == 1 else col + int(font.getlength(p[1]))
+                for p in lines) + 2 * PAD
+    height = LINE * len(lines) + 2 * PAD
+    img = Image.new("RGBA", (width, height), (0, 0, 0, BOX_ALPHA))
+    draw = ImageDraw.Draw(img)
+    for i, parts in enumerate(lines):
+        for j, part in enumerate(parts[:2]):
+            draw.text((PAD + j * col, PAD + i * LINE), part, font=font, fill=colour + (255,))
+    return np.asarray(img)
+
+
+def blend(frame: np.ndarray, patch: np.ndarray, x: int, y: int) -> None:
+    """Alpha-blend ``patch`` into ``frame`` (in place) with its top-left at (x, y), cropped."""
+    h, w = frame.shape[:2]
+    x0, y0 = max(x, 0), max(y, 0)
+    x1, y1 = min(x + patch.shape[1], w), min(y + patch.shape[0], h)
+    if x1 <= x0 or y1 <= y0:
+        return
+    p = patch[y0 - y: y1 - y, x0 - x: x1 - x]
+    a = p[..., 3:4].astype(np.uint16)
+    region = frame[y0:y1, x0:x1].astype(np.uint16)
+    frame[y0:y1, x0:x1] = ((p[..., :3] * a + region * (255 - a) + 127) // 255).astype(np.uint8)
+
+
+def _rgb(v) -> str:
+    return " ".join(f"{x:.2f}" for x in v)
+
+
+def _signed(v) -> str:
+    return " ".join(f"{x:+.2f}" for x in v)
+
+
+def readout_text(state: controls.ViewerState, fps: float | None) -> str:
+    fps_text = f"{fps:5.1f} fps" if fps else "  --- fps"
+    shading = {"phong": "Phong", "gouraud": "Gouraud"}[state.shading]
+    lines = [f"{fps_text}  {shading} [F]   H: help"]
+    sel = state.selected
+    if sel == "shininess":
+        lines.append("selected: shininess [KP0]")
+    else:
+        key = controls.COMPONENTS.index(sel) + 1
+        held = "".join(ch for ch in controls.CHANNELS if ch in state.held) or "-"
+        lines.append(f"selected: {sel} [KP{key}]  channels: {held}")
+        lines.append(f"light {sel}: {_rgb(state.light_colour(sel))}")
+        lines.append(f"coefficient: object's {_signed(state.offset(sel))}")
+    lines.append(f"shininess: object's x{state.shininess_factor:.3g}")
+    return "\n".join(lines)
+
+
+def help_text() -> str:
+    return "\n".join(["Controls (the course report's scheme)"] + [f"{k}\t{v}" for k, v in controls.HELP])
+
+
+def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None) -> np.ndarray:
+    """A copy of ``frame`` with the readout in the top-left corner and, when it is on,
+    the help screen below it."""
+    out = frame.copy()
+    patch = text_patch(readout_text(state, fps))
+    blend(out, patch, 6, 6)
+    if state.help_visible:
+        blend(out, text_patch(help_text()), 6, 12 + patch.shape[0])
+    return out

@@ -1,0 +1,237 @@
+"""The viewer end to end: a real window under Xvfb, real key events from xdotool.
+
+The viewer runs as a subprocess with SOFTXENON_VIEWER_STATE_FILE set, so every frame it
+shows it writes its state (JSON), the CPU frame, the uploaded frame (with the overlay) and
+the window's back buffer (glReadPixels before the swap).  The test checks that the keys
+changed the state as the course report's control scheme says, that the window shows the
+uploaded frame exactly, and that the CPU frame equals a headless render of that state.
+
+Seen under Xvfb without a window manager: the window has focus at once; ``xdotool key
+KP_1`` with NumLock off adds Num_Lock events, so keypad keys are sent as keycodes (87 is
+KP_1); scroll reaches the window only with the pointer over it; glReadPixels of GL_FRONT
+reads zeros, hence GL_BACK before swapping.
+"""
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+KEYCODE_KP_1 = "87"
+
+
+def _env_without_display():
+    env = dict(os.environ)
+    for k in ("DISPLAY", "WAYLAND_DISPLAY"):
+        env.pop(k, None)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def test_no_display_is_one_clear_line():
+    env = _env_without_display()
+    for argv in (["view"], []):
+        p = subprocess.run([sys.executable, "-m", "softxenon", *argv], env=env, capture_output=True,
+                           text=True, timeout=60, cwd=ROOT)
+        assert p.returncode == 2, p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1, p.stderr
+        assert "DISPLAY" in lines[0] and "softxenon render" in lines[0]
+
+
+# --- under Xvfb --------------------------------------------------------------------------
+
+def _free_display():
+    for n in range(91, 200):
+        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
+            return n
+    pytest.skip("no free X display number")
+
+
+@pytest.fixture
+def xvfb():
+    missing = [b for b in ("Xvfb", "xdotool") if shutil.which(b) is None]
+    if missing:
+        pytest.skip(f"{' and '.join(missing)} not installed (apt-get install xvfb xdotool)")
+    n = _free_display()
+    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 10
+        while not os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                pytest.skip(f"Xvfb :{n} did not start")
+            time.sleep(0.05)
+        yield f":{n}"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+class Viewer:
+    def __init__(self, display, tmp_path, *args):
+        self.display = display
+        self.state_file = tmp_path / "state.json"
+        env = _env_without_display()
+        env.update(DISPLAY=display, SOFTXENON_VIEWER_STATE_FILE=str(self.state_file))
+        self.out, self.err = open(tmp_path / "out.txt", "w+"), open(tmp_path / "err.txt", "w+")
+        self.proc = subprocess.Popen([sys.executable, "-m", "softxenon", "view", *args], env=env, cwd=tmp_path,
+                                     stdout=self.out, stderr=self.err)
+        self.window = None
+
+    def xdotool(self, *args):
+        env = dict(os.environ, DISPLAY=self.display)
+        return subprocess.run(["xdotool", *args], env=env, check=True, capture_output=True, text=True,
+                              timeout=20).stdout
+
+    def read(self):
+        """The last dump, if its files belong together (else None)."""
+        from PIL import Image
+        try:
+            d = json.loads(self.state_file.read_text())
+            stem = str(self.state_file.with_suffix(""))
+            images = {k: np.asarray(Image.open(f"{stem}.{k}.png").convert("RGB")) for k in ("frame", "shown", "window")}
+        except (OSError, ValueError):
+            return None
+        if any(hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest() != d["sha256"][k]
+               for k, v in images.items()):
+            return None
+        d["number"] = d["frame"]  # the frame number; "frame" becomes the image
+        d.update(images)
+        return d
+
+    def wait(self, predicate=lambda d: True, timeout=30.0, settle=0.4):
+        """The dump once ``predicate`` holds and no new frame came for ``settle`` s."""
+        deadline = time.monotonic() + timeout
+        last, since = None, time.monotonic()
+        while time.monotonic() < deadline:
+            assert self.proc.poll() is None, f"viewer exited: {self.stderr()}"
+            d = self.read()
+            if d is not None:
+                if last is None or d["number"] != last["number"]:
+                    last, since = d, time.monotonic()
+                elif predicate(d) and time.monotonic() - since >= settle:
+                    return d
+            time.sleep(0.05)
+        raise AssertionError(f"timed out; last state: {last and last['state']}; stderr: {self.stderr()}")
+
+    def stderr(self):
+        self.err.flush()
+        return Path(self.err.name).read_text()
+
+    def stdout(self):
+        self.out.flush()
+        return Path(self.out.name).read_text()
+
+    def hold(self, keys, seconds):
+        for k in keys:
+            self.xdotool("keydown", k)
+        time.sleep(seconds)
+        for k in reversed(keys):
+            self.xdotool("keyup", k)
+
+    def close(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(10)
+        self.out.close()
+        self.err.close()
+
+
+def headless(state_dict):
+    """What the CPU pipeline renders for this state, without any window."""
+    from softxenon.render import Renderer
+    from softxenon.scene import load_scene_or_obj, prepare
+    from softxenon.viewer import controls
+
+    state = controls.ViewerState.from_dict(state_dict)
+    scene = load_scene_or_obj(None)
+    renderer = Renderer()
+    draws = prepare(scene, renderer.resources)
+    controls.apply_to_scene(state, scene, draws)
+    return renderer.render(scene, draws=draws)
+
+
+def check_frame(d):
+    assert d["window"].shape == d["shown"].shape == d["frame"].shape
+    assert np.array_equal(d["window"], d["shown"]), "the window does not show the uploaded frame exactly"
+    assert not np.array_equal(d["shown"], d["frame"]), "no overlay drawn"
+    assert np.array_equal(d["frame"], headless(d["state"])), "the CPU frame differs from a headless render"
+
+
+@pytest.mark.xvfb
+@pytest.mark.slow
+def test_viewer_end_to_end(xvfb, tmp_path):
+    # compile (or load from the disk cache) every shader program here first, so that the
+    # viewer's first Phong and Gouraud frames do not wait on numba
+    from softxenon.render import render
+    for shading in ("phong", "gouraud"):
+        render(None, size=(32, 24), shading=shading)
+    v = Viewer(xvfb, tmp_path, "--size", "320x240")
+    try:
+        first = v.wait(timeout=120)  # the first frame may compile the shaders
+        s0 = first["state"]
+        assert (s0["width"], s0["height"], s0["shading"], s0["fov"]) == (320, 240, "phong", 45.0)
+        check_frame(first)
+        v.window = v.xdotool("search", "--sync", "--name", "^softxenon").split()[0]
+        v.xdotool("mousemove", "--window", v.window, "160", "120")
+
+        # W: forward along the horizontal front (the bundled camera looks down -z and
+        # down at the ship; the camera moves in -z only, its height unchanged)
+        v.hold(["w"], 0.6)
+        d = v.wait(lambda d: d["state"]["position"] != s0["position"] and not d["state"]["held"])
+        p0, p1 = s0["position"], d["state"]["position"]
+        assert p1[1] == p0[1] and abs(p1[0] - p0[0]) < 1e-9
+        moved = p0[2] - p1[2]
+        assert 0.3 * 0.6 * s0["speed"] < moved < 3.0 * 0.6 * s0["speed"], moved
+
+        # KP_1 + R + Up: the ambient light's red channel rises; nothing else
+        v.hold([KEYCODE_KP_1, "r", "Up"], 0.5)
+        d = v.wait(lambda d: d["state"]["light_ambient"] != s0["light_ambient"] and not d["state"]["held"])
+        s = d["state"]
+        assert s["selected"] == "ambient"
+        assert s["light_ambient"][0] > 1.0 and s["light_ambient"][1:] == [1.0, 1.0]
+        assert s["light_diffuse"] == s0["light_diffuse"] and s["ambient_offset"] == [0.0, 0.0, 0.0]
+
+        # scroll up three notches with the pointer over the window: zoom in
+        for _ in range(3):
+            v.xdotool("click", "4")
+        d = v.wait(lambda d: d["state"]["fov"] == 42.0)
+
+        # the shading switch
+        v.xdotool("key", "f")
+        d = v.wait(lambda d: d["state"]["shading"] == "gouraud" and not d["state"]["held"])
+        check_frame(d)
+
+        # a screenshot of the CPU frame, and where it went
+        v.xdotool("key", "p")
+        deadline = time.monotonic() + 10
+        while "screenshot saved to" not in v.stdout() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        line = [x for x in v.stdout().splitlines() if "screenshot saved to" in x][-1]
+        from PIL import Image
+        shot = np.asarray(Image.open(line.split("screenshot saved to ", 1)[1].strip()).convert("RGB"))
+        assert np.array_equal(shot, d["frame"])
+
+        # resizing: the framebuffer and the frame follow
+        v.xdotool("windowsize", v.window, "200", "150")
+        d = v.wait(lambda d: (d["state"]["width"], d["state"]["height"]) == (200, 150))
+        assert d["frame"].shape == (150, 200, 3)
+        check_frame(d)
+
+        v.xdotool("key", "Escape")
+        assert v.proc.wait(20) == 0
+        assert "fps" in v.stderr()
+    finally:
+        v.close()
