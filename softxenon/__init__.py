@@ -15,8 +15,9 @@ def __getattr__(name):
         from softxenon import scene
         return getattr(scene, name)
     if name in ("render", "Renderer"):
-        from softxenon import render as _render
-        return getattr(_render, name)
+        import importlib
+        module = importlib.import_module("softxenon.render")  # a callable module: render()
+        return module if name == "render" else module.Renderer
     if name == "load_obj":
         from softxenon.obj import load_obj
         return load_obj

@@ -79,3 +79,15 @@ def render(scene, size=None, shading=None, program: ShaderProgram | None = None,
         scene = scenes.load_scene_or_obj(scene)
     scene = scene.with_options(size=size, shading=shading)
     return Renderer().render(scene, program=program, cull_back=cull_back)
+
+
+class _CallableModule(type(sys)):
+    """``softxenon.render`` is both this module and, called, the render() function above:
+    importing the module (as ``from softxenon.render import Renderer`` does) makes it the
+    package's ``render`` attribute, and ``softxenon.render(scene)`` must keep working."""
+
+    def __call__(self, *args, **kwargs):
+        return render(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -116,5 +116,6 @@ def link(program):
 
 def has_disk_cache(module) -> bool:
     """Whether numba has cached machine code for this program on disk (a warm start)."""
-    pycache = Path(module.__file__).parent / "__pycache__"
-    return any(pycache.glob(f"{module.__name__}.draw_triangles-*.nbi"))
+    cache = getattr(module.draw_triangles, "_cache", None)
+    where = Path(getattr(cache, "_cache_path", None) or Path(module.__file__).parent / "__pycache__")
+    return any(where.glob(f"{module.__name__}.draw_triangles-*.nbi"))
