@@ -80,6 +80,15 @@ def _read_text(path: pathlib.Path) -> str:
     return _decode(data, path)
 
 
+def _is_file(path: pathlib.Path) -> bool:
+    """Path.is_file(), but False (not OSError) for a name the system refuses, such as one
+    longer than NAME_MAX: MTL and texture names come from the file being read."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
+
+
 def _decode(data: bytes, path) -> str:
     if data.startswith(b"\xef\xbb\xbf"):
         encoding, body = "utf-8", data[3:]
@@ -622,7 +631,7 @@ def _load_materials(r: _Records, src, base_dir, warnings) -> dict[str, Material]
         where = f"{src.path}:{src.line_of(line)}"
         for name in _mtllib_names(rest, base_dir):
             path = base_dir / name
-            if path.is_file():
+            if _is_file(path):
                 materials.update(load_mtl(path, warnings))  # later definitions win
             else:
                 warnings.append(f"{where}: material library {name!r} not found in "
@@ -634,7 +643,7 @@ def _mtllib_names(rest: str, base_dir: pathlib.Path) -> list[str]:
     """`mtllib a.mtl b.mtl` names several files, but a name may contain spaces: if the
     whole rest of the line names a file, that is the one; otherwise each word is one."""
     rest = rest.replace("\\", "/")
-    if not rest or (base_dir / rest).is_file():
+    if not rest or _is_file(base_dir / rest):
         return [rest] if rest else []
     return rest.split()
 
@@ -740,7 +749,7 @@ def _texture_path(line: str, base_dir, where, warnings) -> pathlib.Path | None:
         return None
     name = line[tokens[k].start():].strip().replace("\\", "/")
     texture = pathlib.Path(base_dir) / name
-    if not texture.is_file():
+    if not _is_file(texture):
         warnings.append(f"{where[0]}:{where[1]}: texture {name!r} not found "
                         f"(looked for {texture})")
     return texture

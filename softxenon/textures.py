@@ -62,7 +62,11 @@ def load_texture(path) -> np.ndarray:
     image, or is truncated.
     """
     path = pathlib.Path(path)
-    if path.is_dir():
+    try:
+        is_dir = path.is_dir()
+    except OSError:  # e.g. a name longer than NAME_MAX: Image.open below reports it
+        is_dir = False
+    if is_dir:
         raise TextureError(f"{path}: is a directory, not an image")
     try:
         with Image.open(path) as img:
