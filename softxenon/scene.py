@@ -163,7 +163,11 @@ class _Reader:
         if v is None:
             return None
         p = (base / v.replace("\\", "/")).resolve()
-        if not p.is_file():
+        try:
+            found = p.is_file()
+        except OSError:  # a name the system refuses, e.g. one longer than NAME_MAX
+            found = False
+        if not found:
             self.fail(key, f"file not found: {p}")
         return p
 
