@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from softxenon import transforms
-from softxenon.errors import SceneError
+from softxenon.errors import SceneError, TextureError
 
 SHADINGS = ("phong", "gouraud")
 FILTERS = ("nearest", "linear", "mipmap")
@@ -370,13 +370,23 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
             else:
                 material = MaterialParams()
             tex_path = obj.texture or (mtl.texture if mtl is not None else None)
+            try:
+                texture = cache.texture(tex_path)
+            except TextureError as exc:
+                if obj.texture is not None:
+                    raise  # the scene file names it: the user's own mistake, an error
+                # An MTL's map_Kd that is missing or unreadable (common in downloaded
+                # models): draw untextured (white) and say so, once (docs/robustness.md).
+                from softxenon.textures import WHITE_TEXTURE
+                mesh.warnings.append(f"{exc}; material {mtl.name!r} is drawn untextured")
+                cache.textures[tex_path] = texture = WHITE_TEXTURE
             draws.append(Draw(
                 name=f"{obj.name}/{part.name}" if part.name else obj.name,
                 vertices=mesh.vertices,
                 indices=mesh.indices[part.first: part.first + part.count],
                 model=model,
                 material=material,
-                texture=cache.texture(tex_path),
+                texture=texture,
                 filter=obj.filter,
             ))
     marker = scene.light.marker

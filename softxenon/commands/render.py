@@ -23,10 +23,14 @@ def run(args) -> int:
     scene = scene_from_args(args)
     program = load_program(args.shader) if args.shader else None
     start = time.perf_counter()
-    image = Renderer().render(scene, program=program, cull_back=args.cull)
+    renderer = Renderer()
+    image = renderer.render(scene, program=program, cull_back=args.cull)
     elapsed = time.perf_counter() - start
     path = save_png(image, args.output)
     if not args.quiet:
+        for mesh in renderer.resources.meshes.values():  # what the loader skipped or doubted
+            for warning in mesh.warnings:
+                print(f"softxenon: warning: {warning}", file=sys.stderr)
         w, h = scene.size
         name = program.name if program else scene.shading
         print(f"wrote {path} ({w}x{h}, {name}, {elapsed:.2f} s)", file=sys.stderr)
