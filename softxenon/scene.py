@@ -378,7 +378,8 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
                 # An MTL's map_Kd that is missing or unreadable (common in downloaded
                 # models): draw untextured (white) and say so, once (docs/robustness.md).
                 from softxenon.textures import WHITE_TEXTURE
-                mesh.warnings.append(f"{exc}; material {mtl.name!r} is drawn untextured")
+                if not any(str(tex_path) in w for w in mesh.warnings):  # loader: "not found"
+                    mesh.warnings.append(f"{exc}; material {mtl.name!r} is drawn untextured")
                 cache.textures[tex_path] = texture = WHITE_TEXTURE
             draws.append(Draw(
                 name=f"{obj.name}/{part.name}" if part.name else obj.name,
