@@ -67,8 +67,20 @@ class Mesh:
 # ------------------------------------------------------------------------ reading text
 
 
+# Bigger OBJ/MTL files are refused, not read: loading needs about 25 times the file's size
+# in memory at its peak (docs/robustness.md), so this limit already means ~6 GB.
+MAX_FILE_BYTES = 256 * 2**20
+
+
 def _read_text(path: pathlib.Path) -> str:
     """The file's text: UTF-8 (BOM optional) or UTF-16 with a BOM.  ObjError otherwise."""
+    try:
+        size = path.stat().st_size
+    except OSError:
+        size = 0  # read_bytes below says what is wrong
+    if size > MAX_FILE_BYTES:
+        raise ObjError(path, None, f"file is too large ({size / 2**20:.0f} MiB; the limit is "
+                                   f"{MAX_FILE_BYTES / 2**20:.0f} MiB, softxenon.obj.MAX_FILE_BYTES)")
     try:
         data = path.read_bytes()
     except FileNotFoundError:
