@@ -212,6 +212,9 @@ def load_obj(path) -> Mesh:
     return parse_obj(_read_text(path), path=path, base_dir=path.parent)
 
 
+# Non-finite and huge coordinates are loaded and reported (Mesh.warnings); numpy's own
+# RuntimeWarnings about them would only reach the user as stray lines on stderr.
+@np.errstate(invalid="ignore", over="ignore", divide="ignore")
 def parse_obj(text: str, path="<string>", base_dir=None) -> Mesh:
     """Parse OBJ text.  ``path`` names the file in messages; MTL files named by
     ``mtllib`` are looked up in ``base_dir`` (default: the directory of ``path``)."""
