@@ -32,8 +32,17 @@ def _error(message: str) -> int:
     return 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage mistake (an unknown option, a missing value) is one line on stderr and exit
+    status 2, like every other user error; ``--help`` still prints the full usage."""
+
+    def error(self, message):
+        print(f"softxenon: error: {message} (see '{self.prog} --help')", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="softxenon",
         description="A CPU software rasterizer re-implementing the Xenon Render OpenGL renderer.",
     )
