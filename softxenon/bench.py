@@ -1,0 +1,356 @@
+"""``softxenon bench``: the CPU pipeline against OpenGL on llvmpipe, case by case.
+
+Each case is one scene and one draw list, rendered by the CPU pipeline
+(:class:`softxenon.render.Renderer`) and by the OpenGL reference
+(:class:`softxenon.gl.GLRenderer`, Mesa llvmpipe on EGL) with the same size, shading and
+texture filter.  After one warm-up frame of each (numba compile or kernel-cache load,
+GL shader compile and buffer/texture upload), frames are timed INTERLEAVED -- cpu, gl,
+cpu, gl, ... -- so that load from other processes hits both columns alike.  Both times
+include the readback into a numpy image; the GL time runs to glFinish.  The table gives
+the median ms per frame of each and the ratio CPU / OpenGL (below 1.0: the CPU is faster).
+
+Outside the table (selected by ``--case`` like the rest):
+
+``startup_warm`` / ``startup_cold``
+    wall time of a fresh ``softxenon render --size 64x48 -q`` with the kernel cache as it
+    is, and with an empty one (temporary SOFTXENON_CACHE_DIR and NUMBA_CACHE_DIR: numba
+    compiles everything, tens of seconds);
+``memory_1m``
+    peak resident memory (ru_maxrss) of a fresh process rendering the 1M-triangle
+    sphere once, CPU only, and once with OpenGL only for comparison.
+
+The viewer's frame rate is not measured here: ``softxenon view`` shows it in its title
+and overlay and prints the mean fps when it closes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+SPHERE_TRIANGLES = {"1k": 1_000, "10k": 10_000, "100k": 100_000, "1m": 1_000_000}
+SPHERE_SIZES = {"640": (640, 480), "1280": (1280, 720)}
+OVERDRAW_LAYERS = 8
+
+
+# --- the cases ---------------------------------------------------------------------------
+
+@dataclass
+class Case:
+    name: str
+    size: tuple
+    build: Callable  # size -> (Scene, [Draw])
+    description: str
+
+
+def uv_sphere(triangles: int, radius: float = 1.0):
+    """A UV sphere of about ``triangles`` triangles as (vertices float32 (N, 8), indices
+    uint32): ``stacks`` rings by ``2 * stacks`` segments, 2 triangles per grid cell (the
+    ones at the poles are degenerate, as in most UV spheres)."""
+    stacks = max(2, int(round(math.sqrt(triangles / 4.0))))
+    slices = 2 * stacks
+    v = np.linspace(0.0, 1.0, stacks + 1)
+    u = np.linspace(0.0, 1.0, slices + 1)
+    theta = v * math.pi                  # from the north pole down
+    phi = u * 2.0 * math.pi
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    sp, cp = np.sin(phi)[None, :], np.cos(phi)[None, :]
+    nx, ny, nz = st * sp, np.broadcast_to(ct, (stacks + 1, slices + 1)), st * cp
+    verts = np.empty((stacks + 1, slices + 1, 8), dtype=np.float32)
+    verts[..., 0], verts[..., 1], verts[..., 2] = radius * nx, radius * ny, radius * nz
+    verts[..., 3] = u[None, :]
+    verts[..., 4] = 1.0 - v[:, None]
+    verts[..., 5], verts[..., 6], verts[..., 7] = nx, ny, nz
+    row = slices + 1
+    i = np.arange(stacks)[:, None] * row + np.arange(slices)[None, :]
+    a, b, c, d = i, i + row, i + row + 1, i + 1  # counter-clockwise seen from outside
+    idx = np.stack([a, b, c, a, c, d], axis=-1).astype(np.uint32).ravel()
+    return np.ascontiguousarray(verts.reshape(-1, 8)), idx
+
+
+def _sphere_scene(size):
+    from softxenon.scene import Camera, Light, Scene
+    return Scene(size=size, shading="phong",
+                 camera=Camera(position=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), fov=45.0),
+                 light=Light(position=(2.0, 2.0, 2.0)))
+
+
+_MATERIAL = dict(ambient=(0.1,) * 3, diffuse=(0.7,) * 3, specular=(0.5,) * 3, shininess=32.0)
+_checker = None
+
+
+def _checker_texture():
+    global _checker
+    if _checker is None:
+        from softxenon.textures import checker_texture
+        _checker = checker_texture(256, 8)
+    return _checker
+
+
+def _draw(name, vertices, indices):
+    from softxenon.scene import Draw, MaterialParams
+    return Draw(name=name, vertices=vertices, indices=indices, model=np.eye(4),
+                material=MaterialParams(**_MATERIAL), texture=_checker_texture(), filter="nearest")
+
+
+def sphere_case(triangles):
+    def build(size):
+        vertices, indices = uv_sphere(triangles)
+        return _sphere_scene(size), [_draw("sphere", vertices, indices)]
+    return build
+
+
+def overdraw_case(size, layers=OVERDRAW_LAYERS):
+    """``layers`` textured Phong quads, each covering the whole screen, drawn back to
+    front (every one passes the depth test: every pixel is shaded ``layers`` times)."""
+    scene = _sphere_scene(size)
+    aspect = size[0] / size[1]
+    t = math.tan(math.radians(scene.camera.fov) / 2.0)
+    draws = []
+    for k in range(layers):
+        z = -0.5 * (layers - 1 - k)        # farthest first
+        d = 3.0 - z                        # distance from the camera at z = 3
+        hy, hx = 1.05 * d * t, 1.05 * d * t * aspect
+        verts = np.array([[-hx, -hy, z, 0, 0, 0, 0, 1], [hx, -hy, z, 4, 0, 0, 0, 1],
+                          [hx, hy, z, 4, 4, 0, 0, 1], [-hx, hy, z, 0, 4, 0, 0, 1]], dtype=np.float32)
+        draws.append(_draw(f"quad{k}", verts, np.array([0, 1, 2, 0, 2, 3], dtype=np.uint32)))
+    return scene, draws
+
+
+def xenon_case(shading):
+    def build(size):
+        from softxenon.scene import DEFAULT_SCENE, load_scene, prepare
+        scene = load_scene(DEFAULT_SCENE).with_options(size=size, shading=shading)
+        return scene, prepare(scene)
+    return build
+
+
+def all_cases(scale: float = 1.0) -> list[Case]:
+    def sz(wh):
+        return (max(1, int(round(wh[0] * scale))), max(1, int(round(wh[1] * scale))))
+    cases = [Case(f"xenon_{s}", sz((800, 600)), xenon_case(s), f"bundled Xenon scene, {s}")
+             for s in ("phong", "gouraud")]
+    for tname, tris in SPHERE_TRIANGLES.items():
+        for sname, size in SPHERE_SIZES.items():
+            cases.append(Case(f"sphere_{tname}_{sname}", sz(size), sphere_case(tris),
+                              f"UV sphere ~{tname} triangles, Phong, checker nearest"))
+    cases.append(Case(f"overdraw{OVERDRAW_LAYERS}_1280", sz((1280, 720)), overdraw_case,
+                      f"{OVERDRAW_LAYERS} full-screen textured Phong quads, back to front"))
+    return cases
+
+
+EXTRAS = ("startup_warm", "startup_cold", "memory_1m")
+
+
+# --- measuring -----------------------------------------------------------------------------
+
+def _ms(f):
+    t = time.perf_counter()
+    f()
+    return (time.perf_counter() - t) * 1000.0
+
+
+def time_case(case: Case, frames: int, renderer, gl):
+    scene, draws = case.build(case.size)
+    cpu_frame = lambda: renderer.render(scene, draws=draws)  # noqa: E731
+    gl_frame = (lambda: gl.render(scene, draws=draws)) if gl is not None else None  # noqa: E731
+    cpu_frame()  # warm-up: compile / load the kernels, build the mip chains
+    if gl_frame:
+        gl_frame()  # warm-up: upload buffers and textures
+    cpu, glt = [], []
+    for _ in range(frames):
+        cpu.append(_ms(cpu_frame))
+        if gl_frame:
+            glt.append(_ms(gl_frame))
+    tris = sum(len(d.indices) // 3 for d in draws)
+    row = dict(name=case.name, size=f"{case.size[0]}x{case.size[1]}", shading=scene.shading,
+               triangles=tris, draws=len(draws), cpu_ms=statistics.median(cpu), cpu_frames_ms=cpu)
+    if glt:
+        row.update(gl_ms=statistics.median(glt), gl_frames_ms=glt, ratio=row["cpu_ms"] / statistics.median(glt))
+    return row
+
+
+def _softxenon_cmd(*args):
+    return [sys.executable, "-m", "softxenon", *args]
+
+
+def time_first_frame(cold: bool) -> dict:
+    """Wall time of a fresh process rendering one small frame (imports, kernels, draw)."""
+    with tempfile.TemporaryDirectory(prefix="softxenon-bench-") as tmp:
+        env = dict(os.environ)
+        if cold:
+            env["SOFTXENON_CACHE_DIR"] = str(Path(tmp) / "kernels")
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba")
+        cmd = _softxenon_cmd("render", "--size", "64x48", "-q", "-o", str(Path(tmp) / "out.png"))
+        runs = 1 if cold else 2  # warm: the first run makes sure the cache is filled
+        seconds = None
+        for _ in range(runs):
+            t = time.perf_counter()
+            proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+            seconds = time.perf_counter() - t
+            if proc.returncode != 0:
+                return dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
+        return dict(seconds=seconds, message=proc.stderr.strip())
+
+
+_MEMORY_CHILD = """
+import json, resource, sys
+from softxenon import bench
+which, w, h = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+scene, draws = bench.sphere_case(1_000_000)((w, h))
+if which == "cpu":
+    from softxenon.render import Renderer
+    Renderer().render(scene, draws=draws)
+else:
+    from softxenon.gl import GLRenderer
+    GLRenderer("egl").render(scene, draws=draws)
+print(json.dumps(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0))
+"""
+
+
+def peak_memory(which: str, size) -> dict:
+    proc = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, which, str(size[0]), str(size[1])],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        return dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
+    return dict(peak_mb=float(proc.stdout.strip().splitlines()[-1]))
+
+
+# --- the command --------------------------------------------------------------------------------
+
+def configure(parser):
+    parser.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    parser.add_argument("--frames", type=int, default=5, metavar="N",
+                        help="timed frames per renderer and case, after one warm-up frame (default 5)")
+    parser.add_argument("--case", action="append", default=None, metavar="NAME",
+                        help="run only the cases whose name contains NAME (repeatable); "
+                             "'--case list' lists them")
+    parser.add_argument("--size-scale", type=float, default=1.0, metavar="F",
+                        help="multiply every case's image size by F (default 1.0; e.g. 0.25 for a quick run)")
+
+
+def _selected(name, filters):
+    return not filters or any(f.lower() in name.lower() for f in filters)
+
+
+def _fmt(v, spec):
+    return "-" if v is None else format(v, spec)
+
+
+def format_table(result) -> str:
+    rows = [("case", "size", "triangles", "cpu ms", "gl ms", "cpu/gl")]
+    for r in result["cases"]:
+        rows.append((r["name"], r["size"], str(r["triangles"]), _fmt(r["cpu_ms"], ".1f"),
+                     _fmt(r.get("gl_ms"), ".1f"), _fmt(r.get("ratio"), ".2f")))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = []
+    for j, row in enumerate(rows):
+        lines.append("  ".join(c.ljust(widths[i]) if i < 2 else c.rjust(widths[i]) for i, c in enumerate(row)))
+        if j == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    out = [f"softxenon bench: median of {result['frames']} interleaved frames after warm-up; "
+           f"{result['machine']['cpus']} CPUs, load {result['machine']['load_before']}; "
+           f"GL: {result['gl'].get('renderer', 'unavailable')}"]
+    if result["gl"].get("note"):
+        out.append(f"note: {result['gl']['note']}")
+    if result["cases"]:
+        out += [""] + lines
+    extra = result.get("extra", {})
+    if extra:
+        out.append("")
+    for key, label in (("startup_warm", "first frame, fresh process, warm kernel cache"),
+                       ("startup_cold", "first frame, fresh process, cold kernel cache")):
+        if key in extra:
+            e = extra[key]
+            out.append(f"{label}: " + (f"{e['seconds']:.2f} s" if "seconds" in e else f"failed: {e['error']}"))
+    if "memory_1m" in extra:
+        for which, e in extra["memory_1m"].items():
+            if which == "size":
+                continue
+            out.append(f"peak RSS, 1M-triangle sphere at {extra['memory_1m']['size']}, {which} only: "
+                       + (f"{e['peak_mb']:.0f} MB" if "peak_mb" in e else f"failed: {e['error']}"))
+    out.append("viewer frame rate: run `softxenon view` (title and overlay show fps; the mean is printed on exit)")
+    return "\n".join(out)
+
+
+def run(args) -> int:
+    from softxenon.errors import SoftxenonError
+
+    if args.frames < 1:
+        raise SoftxenonError("--frames must be at least 1")
+    if not args.size_scale > 0:
+        raise SoftxenonError("--size-scale must be positive")
+    cases = all_cases(args.size_scale)
+    if args.case and [c.lower() for c in args.case] == ["list"]:
+        for c in cases:
+            print(f"{c.name:18s} {c.size[0]}x{c.size[1]:<6d} {c.description}")
+        for e in EXTRAS:
+            print(e)
+        return 0
+    chosen = [c for c in cases if _selected(c.name, args.case)]
+    extras = [e for e in EXTRAS if _selected(e, args.case)]
+    if not chosen and not extras:
+        raise SoftxenonError(f"no case matches {' '.join(args.case)} (try --case list)")
+
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    result = dict(frames=args.frames, size_scale=args.size_scale,
+                  machine=dict(cpus=os.cpu_count(), platform=platform.platform(),
+                               python=platform.python_version(), load_before=f"{load[0]:.2f}"),
+                  gl={}, cases=[], extra={})
+
+    gl = None
+    if chosen:
+        from softxenon.gl import GLUnavailable
+        from softxenon.gl.context import configure_llvmpipe
+        try:
+            configure_llvmpipe()
+            from softxenon.gl import GLRenderer
+            gl = GLRenderer("egl")
+            result["gl"] = dict(renderer=gl.info.get("GL_RENDERER", "?"), version=gl.info.get("GL_VERSION", "?"),
+                                threads=os.environ.get("LP_NUM_THREADS", "default (all cores)"))
+        except (GLUnavailable, ImportError) as exc:
+            result["gl"] = dict(note=f"OpenGL unavailable, CPU column only: {exc}")
+        from softxenon.render import Renderer
+        renderer = Renderer()
+        result["cpu_threads"] = None
+        try:
+            for case in chosen:
+                if not args.json:
+                    print(f"  {case.name} ...", file=sys.stderr, flush=True)
+                result["cases"].append(time_case(case, args.frames, renderer, gl))
+                result["cpu_threads"] = renderer.pipeline.threads
+        finally:
+            if gl is not None:
+                gl.release()
+    for e in extras:
+        if not args.json:
+            print(f"  {e} ...", file=sys.stderr, flush=True)
+        if e == "startup_warm":
+            result["extra"][e] = time_first_frame(cold=False)
+        elif e == "startup_cold":
+            result["extra"][e] = time_first_frame(cold=True)
+        elif e == "memory_1m":
+            size = SPHERE_SIZES["1280"]
+            mem = {"size": f"{size[0]}x{size[1]}", "cpu": peak_memory("cpu", size)}
+            if gl is not None or "renderer" in result["gl"] or not chosen:
+                mem["gl"] = peak_memory("gl", size)
+            result["extra"][e] = mem
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    result["machine"]["load_after"] = f"{load[0]:.2f}"
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(format_table(result))
+    return 0
