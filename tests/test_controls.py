@@ -362,3 +362,25 @@ def test_state_round_trips_through_json():
     c.key_down(s, "W")
     t = ViewerState.from_dict(json.loads(json.dumps(s.to_dict())))
     assert t == s
+
+
+# --- the overlay (Pillow only) -----------------------------------------------------------
+
+def test_overlay_readout_and_help():
+    import numpy as np
+    from softxenon.viewer import overlay
+
+    frame = np.full((240, 320, 3), 77, np.uint8)
+    s = fresh(shading="gouraud")
+    text = overlay.readout_text(s, 12.5)
+    assert "12.5 fps" in text and "Gouraud" in text and "ambient" in text and "shininess" in text
+    out = overlay.compose(frame, s, 12.5)
+    assert out is not frame and (frame == 77).all()  # the CPU frame is untouched
+    changed = (out != frame).any(axis=2)
+    assert changed[:20, :40].any() and not changed[-20:, -40:].any()
+    s.help_visible = True
+    with_help = overlay.compose(frame, s, 12.5)
+    assert (with_help != out).any()
+    assert overlay.compose(frame, fresh(), None, readout=False) is frame
+    for keys, _ in c.HELP:
+        assert keys in overlay.help_text()

@@ -81,12 +81,14 @@ class FrameRate:
 
     def __init__(self):
         self.times = []  # seconds per frame
-        self.total_frames, self.total_time = 0, 0.0
+        self.frames, self.total_frames, self.total_time = 0, 0, 0.0
 
     def add(self, seconds):
         self.times.append(seconds)
-        self.total_frames += 1
-        self.total_time += seconds
+        self.frames += 1
+        if self.frames > 1:  # the first frame loads the compiled shaders: not counted
+            self.total_frames += 1
+            self.total_time += seconds
         while len(self.times) > 1 and sum(self.times[1:]) > 1.0:
             self.times.pop(0)
 
@@ -207,11 +209,10 @@ def _loop(args, scene, state, window, hook) -> int:
             frames += 1
 
         fps = rate.fps
-        text = None if args.no_overlay else (overlay.readout_text(state, fps), state.help_visible)
+        text = (None if args.no_overlay else overlay.readout_text(state, fps), state.help_visible)
         dumped = state.to_dict() if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
-            shown = frame if text is None and not state.help_visible else overlay.compose(
-                frame, state, fps) if text is not None else _help_only(frame, state)
+            shown = overlay.compose(frame, state, fps, readout=not args.no_overlay)
             pixels = window.show(shown, readback=hook is not None)
             last_text, last_dumped = text, dumped
             if fps and rendered:
@@ -225,13 +226,7 @@ def _loop(args, scene, state, window, hook) -> int:
 
     if rate.mean_fps:
         w, h = scene.size
-        print(f"softxenon: {rate.total_frames} frames rendered, {rate.mean_fps:.1f} fps "
+        print(f"softxenon: {rate.frames} frames rendered, {rate.mean_fps:.1f} fps "
               f"({1000.0 / rate.mean_fps:.0f} ms per frame, last size {w}x{h}, {scene.shading})",
               file=sys.stderr, flush=True)
     return 0
-
-
-def _help_only(frame, state):
-    out = frame.copy()
-    overlay.blend(out, overlay.text_patch(overlay.help_text()), 6, 6)
-    return out

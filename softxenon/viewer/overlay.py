@@ -86,12 +86,17 @@ def help_text() -> str:
     return "\n".join(["Controls (the course report's scheme)"] + [f"{k}\t{v}" for k, v in controls.HELP])
 
 
-def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None) -> np.ndarray:
-    """A copy of ``frame`` with the readout in the top-left corner and, when it is on,
-    the help screen below it."""
+def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None, readout: bool = True) -> np.ndarray:
+    """``frame`` with the readout in the top-left corner and, when it is on, the help
+    screen below it: a copy, or ``frame`` itself when there is nothing to draw."""
+    if not readout and not state.help_visible:
+        return frame
     out = frame.copy()
-    patch = text_patch(readout_text(state, fps))
-    blend(out, patch, 6, 6)
+    y = 6
+    if readout:
+        patch = text_patch(readout_text(state, fps))
+        blend(out, patch, 6, y)
+        y += patch.shape[0] + 6
     if state.help_visible:
-        blend(out, text_patch(help_text()), 6, 12 + patch.shape[0])
+        blend(out, text_patch(help_text()), 6, y)
     return out
