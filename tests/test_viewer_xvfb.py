@@ -47,36 +47,71 @@ def test_no_display_is_one_clear_line():
         assert "DISPLAY" in lines[0] and "softxenon render" in lines[0]
 
 
+def test_unreachable_display_is_one_clear_line():
+    env = _env_without_display()
+    env["DISPLAY"] = ":4093"  # nothing listens there
+    p = subprocess.run([sys.executable, "-m", "softxenon", "view"], env=env, capture_output=True,
+                       text=True, timeout=60, cwd=ROOT)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "display" in lines[0] and "softxenon render" in lines[0], p.stderr
+
+
 # --- under Xvfb --------------------------------------------------------------------------
 
-def _free_display():
+def _free_displays():
     for n in range(91, 200):
         if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            return n
-    pytest.skip("no free X display number")
+            yield n
+
+
+def _start_xvfb(*extra):
+    missing = [b for b in ("Xvfb", "xdotool") if shutil.which(b) is None]
+    if missing:
+        pytest.skip(f"{' and '.join(missing)} not installed (apt-get install xvfb xdotool)")
+    for attempt, n in zip(range(5), _free_displays()):  # another run may take the same number
+        proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp", *extra],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 10
+        while not os.path.exists(f"/tmp/.X11-unix/X{n}") and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if proc.poll() is None and os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            return proc, f":{n}"
+        _stop(proc)
+    pytest.fail("could not start Xvfb on a free display")
+
+
+def _stop(proc):
+    proc.terminate()
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)
 
 
 @pytest.fixture
 def xvfb():
-    missing = [b for b in ("Xvfb", "xdotool") if shutil.which(b) is None]
-    if missing:
-        pytest.skip(f"{' and '.join(missing)} not installed (apt-get install xvfb xdotool)")
-    n = _free_display()
-    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc, display = _start_xvfb()
     try:
-        deadline = time.monotonic() + 10
-        while not os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            if proc.poll() is not None or time.monotonic() > deadline:
-                pytest.skip(f"Xvfb :{n} did not start")
-            time.sleep(0.05)
-        yield f":{n}"
+        yield display
     finally:
-        proc.terminate()
-        try:
-            proc.wait(5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
+
+
+@pytest.mark.xvfb
+def test_no_opengl_is_one_clear_line():
+    proc, display = _start_xvfb("-extension", "GLX")  # a display without OpenGL
+    try:
+        env = _env_without_display()
+        env["DISPLAY"] = display
+        p = subprocess.run([sys.executable, "-m", "softxenon", "view"], env=env, capture_output=True,
+                           text=True, timeout=60, cwd=ROOT)
+    finally:
+        _stop(proc)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "OpenGL" in lines[0] and "softxenon render" in lines[0], p.stderr
 
 
 class Viewer:
