@@ -33,6 +33,8 @@ def save_png(image: np.ndarray, path) -> Path:
     from PIL import Image
 
     path = Path(path)
+    if path.is_dir():
+        raise SoftxenonError(f"{path}: is a folder; give the image a file name")
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise SoftxenonError(f"{path}: the folder {directory} does not exist")
