@@ -141,3 +141,34 @@ def test_unknown_backend_is_a_user_error():
 
     with pytest.raises(SoftxenonError, match="backend"):
         glcontext.create_context("vulkan")
+
+
+def _window_triangle(scene, pts, colour):
+    """A Draw whose vertices sit at window coordinates ``pts`` (y up), depth 0."""
+    from softxenon.scene import Draw, MaterialParams
+    from softxenon.textures import WHITE_TEXTURE
+
+    w, h = scene.size
+    inv = np.linalg.inv(scene.camera.projection_matrix(w / h) @ scene.camera.view_matrix())
+    v = np.zeros((3, 8), np.float32)
+    for k, (x, y) in enumerate(pts):
+        v[k, :3] = (x / w * 2 - 1, y / h * 2 - 1, 0.0)
+    return Draw("t", v, np.array([0, 1, 2], np.uint32), inv, MaterialParams(), WHITE_TEXTURE, "nearest",
+                unlit=True, colour=colour)
+
+
+@pytest.mark.parametrize("edge", ["horizontal", "vertical", "diagonal"])
+def test_fill_rule_matches_llvmpipe(gl, edge):
+    """Two triangles share an edge running exactly through pixel centres: the CPU gives
+    those pixels to the same triangle as llvmpipe (bottom-left rule, y up)."""
+    from softxenon.render import Renderer
+    from softxenon.scene import Camera, Scene
+
+    scene = Scene(size=(32, 32), camera=Camera(position=(0, 0, 3), target=(0, 0, 0)))
+    a, b = {
+        "horizontal": ([(2, 10.5), (30, 10.5), (16, 25)], [(2, 10.5), (16, 1), (30, 10.5)]),
+        "vertical": ([(10.5, 2), (10.5, 30), (1, 16)], [(10.5, 2), (25, 16), (10.5, 30)]),
+        "diagonal": ([(2.5, 2.5), (28.5, 28.5), (2.5, 28.5)], [(2.5, 2.5), (28.5, 2.5), (28.5, 28.5)]),
+    }[edge]
+    draws = [_window_triangle(scene, a, (1, 0, 0)), _window_triangle(scene, b, (0, 1, 0))]
+    assert np.array_equal(Renderer().render(scene, draws=draws), gl.render(scene, draws=draws))
