@@ -29,9 +29,12 @@ class Framebuffer:
 
 
 def to_image(color: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    c = np.nan_to_num(color[::-1], nan=0.0, posinf=1.0, neginf=0.0)
-    c = np.rint(np.clip(c, 0.0, 1.0) * 255.0)
     if out is None:
-        return c.astype(np.uint8)
-    out[...] = c
+        out = np.empty(color.shape, np.uint8)
+    flipped = color[::-1]
+    # 256 rows at a time: whole-image float temporaries would triple the memory of a
+    # large frame (an 8192 x 8192 colour buffer alone is 768 MiB)
+    for y in range(0, flipped.shape[0], 256):
+        c = np.nan_to_num(flipped[y:y + 256], nan=0.0, posinf=1.0, neginf=0.0)
+        out[y:y + 256] = np.rint(np.clip(c, 0.0, 1.0) * 255.0)
     return out
