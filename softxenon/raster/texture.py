@@ -129,16 +129,23 @@ def sample_linear(tex, level, u, v):
 
 @njit(cache=True, inline="always")
 def level_of_detail(tex, duv):
-    """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels."""
+    """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels.
+
+    The log2 is the piecewise-linear one Mesa's llvmpipe uses (exponent + mantissa - 1,
+    at most 0.043 below the exact value; the GL spec allows approximations): with it the
+    mip blend matches the OpenGL reference to within a level (reference/README.md)."""
     w = tex.widths[0]
     h = tex.heights[0]
     dudx, dvdx, dudy, dvdy = duv
-    rx = math.sqrt((dudx * w) ** 2 + (dvdx * h) ** 2)
-    ry = math.sqrt((dudy * w) ** 2 + (dvdy * h) ** 2)
-    rho = max(rx, ry)
-    if not rho > 0.0:  # zero, or NaN from a degenerate footprint
+    rx2 = (dudx * w) ** 2 + (dvdx * h) ** 2
+    ry2 = (dudy * w) ** 2 + (dvdy * h) ** 2
+    rho2 = max(rx2, ry2)
+    if not rho2 > 0.0:  # zero, or NaN from a degenerate footprint
         return -1.0
-    return math.log2(rho)
+    if math.isinf(rho2):
+        return 1e9  # the smallest mip level
+    m, e = math.frexp(rho2)  # rho2 = m * 2**e, m in [0.5, 1)
+    return 0.5 * ((e - 1) + (2.0 * m - 1.0))  # lambda = log2(sqrt(rho2)) = log2(rho2) / 2
 
 
 @njit(cache=True, inline="always")
