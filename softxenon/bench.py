@@ -16,8 +16,9 @@ Outside the table (selected by ``--case`` like the rest):
     is, and with an empty one (temporary SOFTXENON_CACHE_DIR and NUMBA_CACHE_DIR: numba
     compiles everything, tens of seconds);
 ``memory_1m``
-    peak resident memory (ru_maxrss) of a fresh process rendering the 1M-triangle
-    sphere once, CPU only, and once with OpenGL only for comparison.
+    peak resident memory (VmHWM, else ru_maxrss) of a fresh process rendering the 1M-triangle
+    sphere once on the CPU; for comparison, the 1k-triangle sphere (the process's baseline:
+    Python, numpy, numba, kernels) and the 1M sphere through OpenGL.
 
 The viewer's frame rate is not measured here: ``softxenon view`` shows it in its title
 and overlay and prints the mean fps when it closes.
@@ -208,20 +209,26 @@ def time_first_frame(cold: bool) -> dict:
 _MEMORY_CHILD = """
 import json, resource, sys
 from softxenon import bench
-which, w, h = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-scene, draws = bench.sphere_case(1_000_000)((w, h))
+which, w, h, tris = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+scene, draws = bench.sphere_case(tris)((w, h))
 if which == "cpu":
     from softxenon.render import Renderer
     Renderer().render(scene, draws=draws)
 else:
     from softxenon.gl import GLRenderer
     GLRenderer("egl").render(scene, draws=draws)
-print(json.dumps(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0))
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+try:  # ru_maxrss keeps the parent's high-water mark across fork+exec; VmHWM does not
+    with open("/proc/self/status") as f:
+        peak = next(int(l.split()[1]) / 1024.0 for l in f if l.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    pass
+print(json.dumps(peak))
 """
 
 
-def peak_memory(which: str, size) -> dict:
-    proc = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, which, str(size[0]), str(size[1])],
+def peak_memory(which: str, size, triangles: int = 1_000_000) -> dict:
+    proc = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, which, str(size[0]), str(size[1]), str(triangles)],
                           capture_output=True, text=True)
     if proc.returncode != 0:
         return dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
@@ -276,10 +283,14 @@ def format_table(result) -> str:
             e = extra[key]
             out.append(f"{label}: " + (f"{e['seconds']:.2f} s" if "seconds" in e else f"failed: {e['error']}"))
     if "memory_1m" in extra:
-        for which, e in extra["memory_1m"].items():
-            if which == "size":
+        mem = extra["memory_1m"]
+        labels = {"cpu_1m": "1M-triangle sphere, CPU", "cpu_1k": "1k-triangle sphere, CPU (baseline)",
+                  "gl_1m": "1M-triangle sphere, OpenGL (comparison)"}
+        for which, label in labels.items():
+            if which not in mem:
                 continue
-            out.append(f"peak RSS, 1M-triangle sphere at {extra['memory_1m']['size']}, {which} only: "
+            e = mem[which]
+            out.append(f"peak RSS of a fresh process, {label}, {mem['size']}: "
                        + (f"{e['peak_mb']:.0f} MB" if "peak_mb" in e else f"failed: {e['error']}"))
     out.append("viewer frame rate: run `softxenon view` (title and overlay show fps; the mean is printed on exit)")
     return "\n".join(out)
@@ -343,9 +354,10 @@ def run(args) -> int:
             result["extra"][e] = time_first_frame(cold=True)
         elif e == "memory_1m":
             size = SPHERE_SIZES["1280"]
-            mem = {"size": f"{size[0]}x{size[1]}", "cpu": peak_memory("cpu", size)}
+            mem = {"size": f"{size[0]}x{size[1]}", "cpu_1m": peak_memory("cpu", size),
+                   "cpu_1k": peak_memory("cpu", size, 1_000)}
             if gl is not None or "renderer" in result["gl"] or not chosen:
-                mem["gl"] = peak_memory("gl", size)
+                mem["gl_1m"] = peak_memory("gl", size)
             result["extra"][e] = mem
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     result["machine"]["load_after"] = f"{load[0]:.2f}"
