@@ -50,6 +50,9 @@ def smooth_normals(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     # The cross product's length is twice the triangle's area: summing it unnormalised
     # is what makes the average area-weighted.
     cross = np.cross(b - a, c - a)
+    # A triangle with a non-finite corner adds nothing: its NaN would spread to the
+    # normals of every good triangle sharing a position with it (the pipeline drops it).
+    cross[~np.isfinite(cross).all(axis=1)] = 0.0
     corners = triangles.ravel()
     out = np.empty((len(positions), 3))
     for axis in range(3):
