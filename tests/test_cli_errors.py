@@ -204,7 +204,7 @@ def run(*args, cwd):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["render", "missing.obj"], "missing.obj: no such file"),
+    (["render", "missing.obj"], "{tmp}/missing.obj: no such file"),  # OBJ paths are resolved
     (["render", "tri.obj", "--size", "800by600"], "size must look like 800x600, not '800by600'"),
     (["render", "tri.obj", "--size", "-5x5"],
      "argument --size: expected one argument (see 'softxenon render --help')"),
@@ -217,6 +217,6 @@ def test_in_a_process_errors_are_one_line_and_status_2(tmp_path, args, message):
     (tmp_path / "broken.obj").write_text(TRIANGLE.replace("f 1 2 3", "f 1 2 x"))
     result = run(*args, cwd=tmp_path)
     assert result.returncode == 2
-    assert result.stderr == f"softxenon: error: {message}\n"
+    assert result.stderr == f"softxenon: error: {message.format(tmp=tmp_path)}\n"
     assert result.stdout == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.obj", "tri.obj"]
