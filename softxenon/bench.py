@@ -261,6 +261,8 @@ def format_table(result) -> str:
     for r in result["cases"]:
         rows.append((r["name"], r["size"], str(r["triangles"]), _fmt(r["cpu_ms"], ".1f"),
                      _fmt(r.get("gl_ms"), ".1f"), _fmt(r.get("ratio"), ".2f")))
+    if not any("gl_ms" in r for r in result["cases"]):
+        rows = [row[:4] for row in rows]  # no OpenGL: the CPU column alone
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = []
     for j, row in enumerate(rows):

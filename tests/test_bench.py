@@ -52,3 +52,19 @@ def test_bench_json_quick_case(capsys):
 def test_bench_unknown_case_is_a_user_error(capsys):
     assert main(["bench", "--case", "no_such_case"]) == 2
     assert "no case matches" in capsys.readouterr().err
+
+
+def test_bench_without_gl_prints_the_cpu_column_alone(monkeypatch, capsys):
+    from softxenon.gl import GLUnavailable, renderer
+
+    def no_gl(backend):
+        raise GLUnavailable("no OpenGL egl stack (test)")
+
+    monkeypatch.setattr(renderer, "create_context", no_gl)
+    assert main(["bench", "--case", "sphere_1k_640", "--frames", "1", "--size-scale", "0.1"]) == 0
+    out = capsys.readouterr().out
+    assert "CPU column only" in out
+    assert "cpu ms" in out and "gl ms" not in out
+    assert main(["bench", "--case", "sphere_1k_640", "--frames", "1", "--size-scale", "0.1", "--json"]) == 0
+    [row] = json.loads(capsys.readouterr().out)["cases"]
+    assert row["cpu_ms"] > 0 and "gl_ms" not in row and "ratio" not in row
