@@ -1,0 +1,127 @@
+"""One shader program that shows one thing at a time, for ``softxenon stages``.
+
+Its fragment shader picks a view by ``u.mode``, a field the ordinary Uniforms do not
+have (:data:`DebugUniforms` is Uniforms plus ``mode``).  One program for every view means
+one numba compile instead of nine.
+
+    FLAT            the vertex's raw normal attribute as a colour: ``softxenon stages``
+                    un-indexes a mesh and stores one colour per triangle there
+    NORMALS         the interpolated world-space normal, N * 0.5 + 0.5
+    TEXTURE         texture(tex, uv) alone, no lighting
+    LOD             the mip level of detail lambda the texture unit computes, as a colour
+    AMBIENT         ambient_term(u) alone               (shaders/lighting.py)
+    DIFFUSE         diffuse_term(N, P, u) alone
+    SPECULAR        specular_term(N, P, u) alone
+    UV_PERSPECTIVE  a checkerboard of the perspective-correct uv
+    UV_AFFINE       the same checkerboard of uv interpolated linearly in screen space
+
+varyings: 0-1 uv, 2-4 world position, 5-7 world normal, 8-9 uv * w_clip, 10 w_clip,
+11-13 the raw normal attribute.
+
+The affine view uses the rasterizer as it is: it interpolates every varying a as
+sum(l_k a_k / w_k) / sum(l_k / w_k).  For a = uv * w that is sum(l_k uv_k) / sum(l_k / w_k)
+and for a = w it is 1 / sum(l_k / w_k), so their quotient is sum(l_k uv_k): uv
+interpolated with the screen-space barycentrics, i.e. without perspective correction.
+"""
+
+import math
+from collections import namedtuple
+
+from softxenon.raster.texture import level_of_detail
+from softxenon.shaders import ShaderProgram, Uniforms
+from softxenon.shaders.glsl import (clamp, mat3_mul, mat4_mul, mix, normal_of, normalize, njit, position_of,
+                                    texture, uv_of)
+from softxenon.shaders.lighting import ambient_term, diffuse_term, specular_term
+
+FLAT, NORMALS, TEXTURE, LOD, AMBIENT, DIFFUSE, SPECULAR, UV_PERSPECTIVE, UV_AFFINE = range(9)
+MODES = {"flat": FLAT, "normals": NORMALS, "texture": TEXTURE, "lod": LOD, "ambient": AMBIENT,
+         "diffuse": DIFFUSE, "specular": SPECULAR, "uv_perspective": UV_PERSPECTIVE, "uv_affine": UV_AFFINE}
+
+DebugUniforms = namedtuple("DebugUniforms", Uniforms._fields + ("mode",))
+
+VARYINGS = 14
+CHECKER = 8.0  # checkerboard cells per unit of uv
+
+
+def debug_uniforms(u, mode):
+    """The Uniforms ``u`` with the view ``mode`` (one of the constants above) added."""
+    return DebugUniforms(*u, mode=int(mode))
+
+
+def debug_vertex(vertex, u, out):
+    position = position_of(vertex)
+    world = mat4_mul(u.model, position)
+    normal = mat3_mul(u.normal_matrix, normal_of(vertex))
+    clip = mat4_mul(u.mvp, position)
+    s, t = uv_of(vertex)
+    w = clip[3]
+    out[0], out[1] = s, t                            # uv, perspective-correct (mip levels use it)
+    out[2], out[3], out[4] = world[0], world[1], world[2]
+    out[5], out[6], out[7] = normal
+    out[8], out[9], out[10] = s * w, t * w, w        # for the affine view, see above
+    out[11], out[12], out[13] = normal_of(vertex)    # FLAT: a colour stored in the attribute
+    return clip
+
+
+@njit(cache=True)
+def uv_checker(s, t):
+    """A checkerboard of CHECKER x CHECKER cells per uv unit, tinted red by u, green by v."""
+    cell = (math.floor(s * CHECKER) + math.floor(t * CHECKER)) % 2.0
+    fs = s - math.floor(s)
+    ft = t - math.floor(t)
+    base = 0.3 + 0.7 * cell
+    return (base * (0.35 + 0.65 * fs), base * (0.35 + 0.65 * ft), base * 0.55)
+
+
+@njit(cache=True)
+def level_rgb(level):
+    """One colour per mip level: 0 blue, 1 cyan, 2 green, 3 yellow, 4 orange, 5+ red."""
+    if level <= 0:
+        return (0.15, 0.3, 0.95)
+    if level == 1:
+        return (0.1, 0.8, 0.9)
+    if level == 2:
+        return (0.2, 0.85, 0.25)
+    if level == 3:
+        return (0.95, 0.9, 0.2)
+    if level == 4:
+        return (1.0, 0.55, 0.1)
+    return (0.9, 0.15, 0.15)
+
+
+@njit(cache=True)
+def lod_colour(lod, levels):
+    """The level of detail as colour: level floor(lod) blended towards the next by its
+    fraction, as trilinear filtering blends them; grey for a texture with no mip chain."""
+    if levels <= 1.0:
+        return (0.3, 0.3, 0.3)
+    lod = clamp(lod, 0.0, levels - 1.0)
+    level = int(math.floor(lod))
+    return mix(level_rgb(level), level_rgb(level + 1), lod - level)
+
+
+def debug_fragment(v, duv, u, tex):
+    mode = u.mode
+    if mode == FLAT:
+        return (float(v[11]), float(v[12]), float(v[13]))
+    if mode == TEXTURE:
+        r, g, b = texture(tex, (v[0], v[1]), duv)
+        return (float(r), float(g), float(b))
+    if mode == LOD:
+        return lod_colour(level_of_detail(tex, duv), float(tex.offsets.shape[0]))
+    if mode == UV_PERSPECTIVE:
+        return uv_checker(float(v[0]), float(v[1]))
+    if mode == UV_AFFINE:
+        return uv_checker(float(v[8] / v[10]), float(v[9] / v[10]))
+    N = normalize((float(v[5]), float(v[6]), float(v[7])))
+    P = (float(v[2]), float(v[3]), float(v[4]))
+    if mode == NORMALS:
+        return (N[0] * 0.5 + 0.5, N[1] * 0.5 + 0.5, N[2] * 0.5 + 0.5)
+    if mode == AMBIENT:
+        return ambient_term(u)
+    if mode == DIFFUSE:
+        return diffuse_term(N, P, u)
+    return specular_term(N, P, u)
+
+
+DEBUG = ShaderProgram("debug", debug_vertex, debug_fragment, VARYINGS)
