@@ -52,9 +52,10 @@ class Renderer:
         self.last_stats = []
         for d in draws:
             u = make_uniforms(d.model, view, projection, cam.position, scene.light, d.material, d.colour)
-            stats = self.pipeline.draw(UNLIT if d.unlit else program, d.vertices, d.indices, u,
-                                       self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
+            stats = self.pipeline.queue(UNLIT if d.unlit else program, d.vertices, d.indices, u,
+                                        self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
             self.last_stats.append((d.name, stats))
+        self.pipeline.resolve()  # shade every visible pixel once (see raster/pipeline.py)
         return self.pipeline.framebuffer.to_image()
 
 

@@ -10,6 +10,7 @@ buffer: clamp to [0, 1], then round(x * 255).
 import numpy as np
 
 from softxenon.raster.conventions import DEPTH_CLEAR
+from softxenon.raster.jit import njit
 
 
 class Framebuffer:
@@ -17,11 +18,14 @@ class Framebuffer:
         self.width, self.height = int(width), int(height)
         self.color = np.zeros((self.height, self.width, 3), dtype=np.float32)
         self.depth = np.full((self.height, self.width), DEPTH_CLEAR, dtype=np.float32)
+        # which triangle of which draw won each pixel's depth test (see rasterize.py);
+        # tags only grow, so an old frame's tag never matches and this needs no clearing
+        self.ids = np.zeros((self.height, self.width), dtype=np.int64)
 
     def clear(self, background=(0.0, 0.0, 0.0)):
         """glClearColor + glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT)."""
-        self.color[...] = np.asarray(background, dtype=np.float32)
-        self.depth.fill(DEPTH_CLEAR)
+        r, g, b = (float(c) for c in background)
+        clear_buffers(self.color, self.depth, r, g, b, DEPTH_CLEAR)
 
     def to_image(self, out: np.ndarray | None = None) -> np.ndarray:
         """The colour buffer as a top-down (H, W, 3) uint8 image (NaN becomes 0)."""
@@ -30,11 +34,32 @@ class Framebuffer:
 
 def to_image(color: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     if out is None:
-        out = np.empty(color.shape, np.uint8)
-    flipped = color[::-1]
-    # 256 rows at a time: whole-image float temporaries would triple the memory of a
-    # large frame (an 8192 x 8192 colour buffer alone is 768 MiB)
-    for y in range(0, flipped.shape[0], 256):
-        c = np.nan_to_num(flipped[y:y + 256], nan=0.0, posinf=1.0, neginf=0.0)
-        out[y:y + 256] = np.rint(np.clip(c, 0.0, 1.0) * 255.0)
+        out = np.empty(color.shape, dtype=np.uint8)
+    convert_to_image(color, out)  # no float temporaries: an 8192 x 8192 frame stays small
     return out
+
+
+@njit(cache=True, nogil=True)
+def clear_buffers(color, depth, r, g, b, d):
+    for y in range(color.shape[0]):
+        for x in range(color.shape[1]):
+            color[y, x, 0] = r
+            color[y, x, 1] = g
+            color[y, x, 2] = b
+            depth[y, x] = d
+
+
+@njit(cache=True, nogil=True)
+def convert_to_image(color, out):
+    """Bottom-up float colour -> top-down uint8: clamp to [0, 1], round(x * 255); NaN -> 0."""
+    h = color.shape[0]
+    for y in range(h):
+        row = h - 1 - y
+        for x in range(color.shape[1]):
+            for c in range(3):
+                v = color[row, x, c]  # float32 throughout, as GL rounds: 0.3 -> 76, not 77
+                if not v > 0.0:  # also NaN
+                    v = np.float32(0.0)
+                elif v > 1.0:
+                    v = np.float32(1.0)
+                out[y, x, c] = np.uint8(np.rint(v * np.float32(255.0)))

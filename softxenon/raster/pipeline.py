@@ -3,9 +3,16 @@
     vertices --vertex--> clip positions + varyings --clip--> triangles
              --setup--> window-space triangles --rasterize (+ fragment shader)--> framebuffer
 
-:class:`Pipeline` owns a framebuffer and the work buffers the stages write into; they
-grow when a draw needs more room and are reused afterwards, so a steady frame loop
-allocates nothing.
+Rasterization has two passes (see rasterize.py): visibility (coverage + depth test) and
+shading.  :meth:`Pipeline.draw` runs both for one draw at once, as glDrawElements would.
+A whole frame goes faster through :meth:`Pipeline.queue` for every draw, then
+:meth:`Pipeline.resolve`: every draw's visibility pass comes first, so each pixel is
+shaded once, by the draw that finally owns it.  The images are identical.
+
+:class:`Pipeline` owns a framebuffer and the work buffers the stages write into (one set
+per queued draw); they grow when a draw needs more room and are reused afterwards, so a
+steady frame loop allocates almost nothing.  The raster kernels release the GIL, so the
+rows of the framebuffer are shared out between threads, one per core.
 """
 
 from __future__ import annotations
@@ -19,17 +26,19 @@ import numpy as np
 from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.framebuffer import Framebuffer
+from softxenon.raster.rasterize import rasterize_depth
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
 
 @dataclass
 class DrawStats:
     """What one draw did, for tests and curious users (after fauxgl's RasterizeInfo)."""
-    vertices: int = 0        # vertex shader invocations
-    triangles_in: int = 0    # triangles in the index buffer
+    vertices: int = 0           # vertex shader invocations
+    triangles_in: int = 0       # triangles in the index buffer
     triangles_clipped: int = 0  # triangles leaving the clip stage
     triangles_set_up: int = 0   # triangles reaching the rasterizer
-    fragments: int = 0       # fragments that passed the depth test and were shaded
+    depth_passed: int = 0       # fragments that passed the depth test when drawn
+    fragments: int = 0          # fragments shaded: the pixels this draw owns at the end
 
 
 class Buffers:
@@ -48,11 +57,29 @@ class Buffers:
         return a
 
 
+@dataclass
+class _Geometry:
+    """One draw after stages 1-3, waiting for rasterization."""
+    linked: object
+    uniforms: object
+    texture: object
+    token: int
+    stats: DrawStats
+    kept: int = 0
+    vid: np.ndarray = None
+    xy: np.ndarray = None
+    z: np.ndarray = None
+    inv_w: np.ndarray = None
+    bbox: np.ndarray = None
+    varyings: np.ndarray = None
+
+
 class Pipeline:
     def __init__(self, width: int, height: int, threads: int | None = None):
         self.framebuffer = Framebuffer(width, height)
-        self.buffers = Buffers()
-        # the raster kernel releases the GIL, so plain threads run it on every core
+        self._slots = []     # Buffers, one per queued draw
+        self._queue = []     # _Geometry of the draws waiting for resolve()
+        self._token = 0      # numbers the draws: a triangle's tag is token << 32 | index
         self.threads = max(1, threads or int(os.environ.get("SOFTXENON_THREADS", 0)) or os.cpu_count() or 1)
         self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="softxenon-raster") if self.threads > 1 else None
 
@@ -64,19 +91,48 @@ class Pipeline:
         self.framebuffer.clear(background)
 
     def draw(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
-        """Draw indexed triangles with a shader program (glDrawElements)."""
+        """Draw indexed triangles with a shader program now (glDrawElements)."""
+        self.resolve()
+        stats = self.queue(program, vertices, indices, uniforms, texture, cull)
+        self.resolve()
+        return stats
+
+    def queue(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
+        """Stages 1-3 and the visibility pass now; shading at :meth:`resolve`.  The
+        returned stats are complete after resolve().  Arrays passed in must stay
+        unchanged until then."""
         linked = programs.link(program)
-        fb, buf = self.framebuffer, self.buffers
-        n = vertices.shape[0]
-        t = indices.shape[0] // 3
-        stats = DrawStats(vertices=n, triangles_in=t)
+        if len(self._slots) <= len(self._queue):
+            self._slots.append(Buffers())
+        buf = self._slots[len(self._queue)]
+        self._token += 1
+        n, t = vertices.shape[0], indices.shape[0] // 3
+        g = _Geometry(linked, uniforms, texture, self._token, DrawStats(vertices=n, triangles_in=t))
         if n == 0 or t == 0:
-            return stats
-        nv = program.varyings
+            return g.stats
+        self._geometry(g, buf, program.varyings, vertices, indices, cull)
+        fb = self.framebuffer
+        g.stats.depth_passed = self._banded(rasterize_depth, g.kept, g.xy, g.z, g.bbox, fb.depth, fb.ids, g.token)
+        if g.stats.depth_passed:
+            self._queue.append(g)
+        return g.stats
+
+    def resolve(self):
+        """Shading pass of every queued draw: each pixel once, by the draw that owns it."""
+        fb = self.framebuffer
+        for g in self._queue:
+            g.stats.fragments = self._banded(g.linked.draw_triangles, g.kept, g.vid, g.xy, g.inv_w, g.bbox,
+                                             g.varyings, g.uniforms, g.texture, fb.color, fb.ids, g.token)
+        self._queue.clear()
+
+    # --- the stages ------------------------------------------------------------------------
+
+    def _geometry(self, g, buf, nv, vertices, indices, cull):
+        n, t = vertices.shape[0], indices.shape[0] // 3
         # 1. vertex: clip positions and varyings of every unique vertex (room for clipping)
         clip = buf.get("clip", n + 64, (4,), np.float64)
         var = buf.get(f"varyings{nv}", n + 64, (nv,), np.float32)
-        linked.run_vertex_shader(vertices, uniforms, clip, var)
+        g.linked.run_vertex_shader(vertices, g.uniforms, clip, var)
         # 2. clip: assemble triangles, clip them; grow the buffers and retry if too small
         tris = buf.get("tris", t + 64, (3,), np.int64)
         while True:
@@ -86,22 +142,23 @@ class Pipeline:
             clip = buf.get("clip", 2 * clip.shape[0], (4,), np.float64, keep_rows=n)
             var = buf.get(f"varyings{nv}", 2 * var.shape[0], (nv,), np.float32, keep_rows=n)
             tris = buf.get("tris", 2 * tris.shape[0], (3,), np.int64)
-        stats.triangles_clipped = n_tris
+        g.stats.triangles_clipped = n_tris
         # 3. setup: to window space, cull, bounding boxes
         cap = tris.shape[0]
-        vid = buf.get("vid", cap, (3,), np.int64)
-        xy = buf.get("xy", cap, (3, 2), np.int64)
-        z = buf.get("z", cap, (3,), np.float64)
-        inv_w = buf.get("inv_w", cap, (3,), np.float64)
-        bbox = buf.get("bbox", cap, (4,), np.int64)
-        kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, vid, xy, z, inv_w, bbox)
-        stats.triangles_set_up = kept
-        # 4. rasterize, depth test, fragment shader: row bands shared out between threads
-        args = (kept, vid, xy, z, inv_w, bbox, var, uniforms, texture, fb.color, fb.depth)
+        g.vid = buf.get("vid", cap, (3,), np.int64)
+        g.xy = buf.get("xy", cap, (3, 2), np.int64)
+        g.z = buf.get("z", cap, (3,), np.float64)
+        g.inv_w = buf.get("inv_w", cap, (3,), np.float64)
+        g.bbox = buf.get("bbox", cap, (4,), np.int64)
+        fb = self.framebuffer
+        g.kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, g.vid, g.xy, g.z, g.inv_w, g.bbox)
+        g.stats.triangles_set_up = g.kept
+        g.varyings = var
+
+    def _banded(self, kernel, kept, *args):
+        """Run a raster kernel over the framebuffer's row bands, on every thread."""
         n = self.threads if kept * 3 > self.threads else 1  # a few triangles: not worth a thread
         if n == 1:
-            stats.fragments = linked.draw_triangles(*args, 0, 1)
-        else:
-            jobs = [self._pool.submit(linked.draw_triangles, *args, k, n) for k in range(n)]
-            stats.fragments = sum(j.result() for j in jobs)
-        return stats
+            return kernel(kept, *args, 0, 1)
+        jobs = [self._pool.submit(kernel, kept, *args, k, n) for k in range(n)]
+        return sum(j.result() for j in jobs)

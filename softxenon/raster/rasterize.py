@@ -2,12 +2,26 @@
 which perspective-correct varyings; then the depth test, the fragment shader, and the
 writes to the framebuffer.
 
+It runs in two passes over each draw's triangles, so that no hidden fragment is shaded:
+
+1. ``rasterize_depth`` (visibility): coverage and the depth test only.  A pixel that a
+   fragment wins keeps its depth and the *tag* of the triangle that drew it
+   (``draw_token << 32 | triangle``) in the framebuffer's ``ids`` buffer.
+2. ``draw_triangles`` (shading): walks the same triangles again and runs the fragment
+   shader only where the pixel's tag is its own, i.e. once per visible pixel.
+
+The pipeline runs pass 1 for every draw of a frame before any pass 2 (``Pipeline.queue``
++ ``resolve``), or both back to back for a lone draw (``Pipeline.draw``).  With GL_LESS a
+later fragment replaces an earlier one only when strictly nearer, so "the fragment that
+wins the depth test last" is exactly the colour GL's forward rendering leaves: the image
+is the same, the fragment shader runs once per pixel instead of once per layer.
+
 in   kept, vid, xy, z, inv_w, bbox   from the setup stage (triangles counter-clockwise)
      varyings  float32 (cap, V)      per-vertex varyings (vertex and clip stages)
      u, tex                          uniforms and the draw's texture, for the shader
 out  color     float32 (H, W, 3)     row 0 is the bottom row (GL window coordinates)
-     depth     float32 (H, W)
-     returns the number of fragments shaded (instrumentation tests can assert on)
+     depth     float32 (H, W), ids int64 (H, W)
+     returns the number of fragments that won the depth test (pass 1) or were shaded (2)
 
 For an edge from a to b, the edge function of a point p is
 
@@ -24,9 +38,8 @@ functions, divided by twice the area, are the screen-space barycentrics l0, l1, 
 The rows are split into BANDS bands, interleaved between threads; each band keeps the
 triangles' submission order, so the result never depends on the thread count.
 
-Depth testing comes before shading (early z): the shaders neither discard nor write
-depth, so that is exactly GL's result and skips the shading of hidden fragments.
-``fragment_shader`` is bound per program by :mod:`softxenon.raster.program`.
+Testing depth before shading is legal because the shaders neither discard nor write
+depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.program`.
 """
 
 import numpy as np
@@ -59,16 +72,73 @@ def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
     return u, v
 
 
-def draw_triangles(kept, vid, xy, z, inv_w, bbox, varyings, u, tex, color, depth, first_band, band_step):
+@njit(cache=True, nogil=True)
+def rasterize_depth(kept, xy, z, bbox, depth, ids, token, first_band, band_step):
+    """Pass 1: coverage (edge functions, fill rule) and the depth test, for bands
+    first_band, first_band + band_step, ... of the framebuffer's rows."""
+    height = depth.shape[0]
+    n_bands = min(BANDS, height)
+    band_rows = (height + n_bands - 1) // n_bands
+    base = token << 32
+    won = 0
+    for band in range(first_band, n_bands, band_step):
+        y_lo = band * band_rows
+        y_hi = min(y_lo + band_rows, height) - 1
+        for t in range(kept):
+            py0 = max(bbox[t, 1], y_lo)
+            py1 = min(bbox[t, 3], y_hi)
+            if py0 > py1:
+                continue
+            x0, y0 = xy[t, 0, 0], xy[t, 0, 1]
+            x1, y1 = xy[t, 1, 0], xy[t, 1, 1]
+            x2, y2 = xy[t, 2, 0], xy[t, 2, 1]
+            # edge k is opposite vertex k; E_k(p) = A_k * p.x + B_k * p.y + C_k
+            a0, b0 = y1 - y2, x2 - x1
+            a1, b1 = y2 - y0, x0 - x2
+            a2, b2 = y0 - y1, x1 - x0
+            bias0 = top_left_bias(b0, y2 - y1)
+            bias1 = top_left_bias(b1, y0 - y2)
+            bias2 = top_left_bias(b2, y1 - y0)
+            inv_area = 1.0 / (b2 * (y2 - y0) + a2 * (x2 - x0))
+            z0, z1, z2 = z[t, 0], z[t, 1], z[t, 2]
+            px0, px1 = bbox[t, 0], bbox[t, 2]
+            cx = px0 * SUBPIXEL + HALF_PIXEL  # the first pixel centre of the box
+            cy = py0 * SUBPIXEL + HALF_PIXEL
+            row0 = a0 * (cx - x1) + b0 * (cy - y1)
+            row1 = a1 * (cx - x2) + b1 * (cy - y2)
+            row2 = a2 * (cx - x0) + b2 * (cy - y0)
+            tag = base | t
+            for py in range(py0, py1 + 1):
+                e0, e1, e2 = row0, row1, row2
+                for px in range(px0, px1 + 1):
+                    if e0 + bias0 >= 0 and e1 + bias1 >= 0 and e2 + bias2 >= 0:
+                        l0 = e0 * inv_area
+                        l1 = e1 * inv_area
+                        zf = np.float32(l0 * z0 + l1 * z1 + (1.0 - l0 - l1) * z2)
+                        if zf < depth[py, px]:  # GL_LESS
+                            depth[py, px] = zf
+                            ids[py, px] = tag
+                            won += 1
+                    e0 += a0 * SUBPIXEL
+                    e1 += a1 * SUBPIXEL
+                    e2 += a2 * SUBPIXEL
+                row0 += b0 * SUBPIXEL
+                row1 += b1 * SUBPIXEL
+                row2 += b2 * SUBPIXEL
+    return won
+
+
+def draw_triangles(kept, vid, xy, inv_w, bbox, varyings, u, tex, color, ids, token, first_band, band_step):
     n_var = varyings.shape[1]
     height = color.shape[0]
     mipmapped = tex.filter == FILTER_MIPMAP
-    # The framebuffer is cut into bands of rows; this call draws bands first_band,
+    # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands first_band,
     # first_band + band_step, ... (one thread each, see pipeline.py).  A band walks every
     # triangle in submission order and owns its rows' pixels: no write races, and the
     # image is the same whatever the number of threads.
     n_bands = min(BANDS, height)
     band_rows = (height + n_bands - 1) // n_bands
+    base = token << 32
     shaded = 0
     for band in range(first_band, n_bands, band_step):
         y_lo = band * band_rows
@@ -88,12 +158,8 @@ def draw_triangles(kept, vid, xy, z, inv_w, bbox, varyings, u, tex, color, depth
             a0, b0 = y1 - y2, x2 - x1
             a1, b1 = y2 - y0, x0 - x2
             a2, b2 = y0 - y1, x1 - x0
-            bias0 = top_left_bias(b0, y2 - y1)
-            bias1 = top_left_bias(b1, y0 - y2)
-            bias2 = top_left_bias(b2, y1 - y0)
-            area2 = b2 * (y2 - y0) + a2 * (x2 - x0)
-            inv_area = 1.0 / area2
-            z0, z1, z2 = z[t, 0], z[t, 1], z[t, 2]
+            inv_area = 1.0 / (b2 * (y2 - y0) + a2 * (x2 - x0))
+            tag = base | t
             iw0, iw1, iw2 = inv_w[t, 0], inv_w[t, 1], inv_w[t, 2]
             px0, px1 = bbox[t, 0], bbox[t, 2]
             # edge functions at the first pixel centre of the box
@@ -101,58 +167,52 @@ def draw_triangles(kept, vid, xy, z, inv_w, bbox, varyings, u, tex, color, depth
             cy = py0 * SUBPIXEL + HALF_PIXEL
             row0 = a0 * (cx - x1) + b0 * (cy - y1)
             row1 = a1 * (cx - x2) + b1 * (cy - y2)
-            row2 = a2 * (cx - x0) + b2 * (cy - y0)
             for py in range(py0, py1 + 1):
-                e0, e1, e2 = row0, row1, row2
+                e0, e1 = row0, row1
                 for px in range(px0, px1 + 1):
-                    if e0 + bias0 >= 0 and e1 + bias1 >= 0 and e2 + bias2 >= 0:
+                    if ids[py, px] == tag:  # this triangle won the pixel in pass 1
                         l0 = e0 * inv_area
                         l1 = e1 * inv_area
                         l2 = 1.0 - l0 - l1
-                        zf = np.float32(l0 * z0 + l1 * z1 + l2 * z2)
-                        if zf < depth[py, px]:  # GL_LESS
-                            q0 = l0 * iw0
-                            q1 = l1 * iw1
-                            q2 = l2 * iw2
-                            s = 1.0 / (q0 + q1 + q2)
-                            q0 *= s
-                            q1 *= s
-                            q2 *= s
-                            for k in range(n_var):
-                                frag[k] = q0 * varyings[i0, k] + q1 * varyings[i1, k] + q2 * varyings[i2, k]
-                            duv = (0.0, 0.0, 0.0, 0.0)
-                            if mipmapped:
-                                # uv derivatives across the 2x2 quad this pixel belongs to, as a
-                                # GPU takes them (the quad's other pixels need not be covered)
-                                qx = (px & ~1) - px
-                                qy = (py & ~1) - py
-                                ea0 = e0 + (a0 * qx + b0 * qy) * SUBPIXEL
-                                ea1 = e1 + (a1 * qx + b1 * qy) * SUBPIXEL
-                                ua, va = perspective_uv(ea0 * inv_area, ea1 * inv_area,
-                                                        1.0 - (ea0 + ea1) * inv_area,
-                                                        iw0, iw1, iw2, varyings, i0, i1, i2)
-                                eb0 = ea0 + a0 * SUBPIXEL
-                                eb1 = ea1 + a1 * SUBPIXEL
-                                ub, vb = perspective_uv(eb0 * inv_area, eb1 * inv_area,
-                                                        1.0 - (eb0 + eb1) * inv_area,
-                                                        iw0, iw1, iw2, varyings, i0, i1, i2)
-                                ec0 = ea0 + b0 * SUBPIXEL
-                                ec1 = ea1 + b1 * SUBPIXEL
-                                uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area,
-                                                        1.0 - (ec0 + ec1) * inv_area,
-                                                        iw0, iw1, iw2, varyings, i0, i1, i2)
-                                duv = (ub - ua, vb - va, uc - ua, vc - va)
-                            r, g, b = fragment_shader(frag, duv, u, tex)
-                            color[py, px, 0] = r
-                            color[py, px, 1] = g
-                            color[py, px, 2] = b
-                            depth[py, px] = zf
-                            count += 1
+                        q0 = l0 * iw0
+                        q1 = l1 * iw1
+                        q2 = l2 * iw2
+                        s = 1.0 / (q0 + q1 + q2)
+                        q0 *= s
+                        q1 *= s
+                        q2 *= s
+                        for k in range(n_var):
+                            frag[k] = q0 * varyings[i0, k] + q1 * varyings[i1, k] + q2 * varyings[i2, k]
+                        duv = (0.0, 0.0, 0.0, 0.0)
+                        if mipmapped:
+                            # uv derivatives across the 2x2 quad this pixel belongs to, as a
+                            # GPU takes them (the quad's other pixels need not be covered)
+                            qx = (px & ~1) - px
+                            qy = (py & ~1) - py
+                            ea0 = e0 + (a0 * qx + b0 * qy) * SUBPIXEL
+                            ea1 = e1 + (a1 * qx + b1 * qy) * SUBPIXEL
+                            ua, va = perspective_uv(ea0 * inv_area, ea1 * inv_area,
+                                                    1.0 - (ea0 + ea1) * inv_area,
+                                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+                            eb0 = ea0 + a0 * SUBPIXEL
+                            eb1 = ea1 + a1 * SUBPIXEL
+                            ub, vb = perspective_uv(eb0 * inv_area, eb1 * inv_area,
+                                                    1.0 - (eb0 + eb1) * inv_area,
+                                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+                            ec0 = ea0 + b0 * SUBPIXEL
+                            ec1 = ea1 + b1 * SUBPIXEL
+                            uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area,
+                                                    1.0 - (ec0 + ec1) * inv_area,
+                                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+                            duv = (ub - ua, vb - va, uc - ua, vc - va)
+                        r, g, b = fragment_shader(frag, duv, u, tex)
+                        color[py, px, 0] = r
+                        color[py, px, 1] = g
+                        color[py, px, 2] = b
+                        count += 1
                     e0 += a0 * SUBPIXEL
                     e1 += a1 * SUBPIXEL
-                    e2 += a2 * SUBPIXEL
                 row0 += b0 * SUBPIXEL
                 row1 += b1 * SUBPIXEL
-                row2 += b2 * SUBPIXEL
         shaded += count
     return shaded
