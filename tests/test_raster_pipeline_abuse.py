@@ -4,6 +4,7 @@ for single draw calls; CI runs both again with NUMBA_BOUNDSCHECK=1 (scripts/test
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -136,6 +137,9 @@ def test_1x1_render(tmp_path):
     assert image.shape == (1, 1, 3) and fragments(r) == 1
 
 
+@pytest.mark.skipif(os.environ.get("NUMBA_BOUNDSCHECK") == "1",
+                    reason="a memory check; bounds are covered by the other sizes, and a "
+                           "bounds-checked 8192x8192 frame (with a fresh compile) takes ~50 s")
 def test_8192_square_render_keeps_memory_sane(tmp_path):
     # In a fresh process, so its peak memory is this render's: the colour (768 MiB) and
     # depth (256 MiB) buffers plus the image (192 MiB), not several full-size temporaries.
