@@ -66,9 +66,9 @@ def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
     q0 = l0 * iw0
     q1 = l1 * iw1
     q2 = l2 * iw2
-    s = q0 + q1 + q2
-    u = (q0 * varyings[i0, 0] + q1 * varyings[i1, 0] + q2 * varyings[i2, 0]) / s
-    v = (q0 * varyings[i0, 1] + q1 * varyings[i1, 1] + q2 * varyings[i2, 1]) / s
+    r = 1.0 / (q0 + q1 + q2)
+    u = (q0 * varyings[i0, 0] + q1 * varyings[i1, 0] + q2 * varyings[i2, 0]) * r
+    v = (q0 * varyings[i0, 1] + q1 * varyings[i1, 1] + q2 * varyings[i2, 1]) * r
     return u, v
 
 

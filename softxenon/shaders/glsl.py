@@ -67,7 +67,8 @@ def normalize(a):
     n = length(a)
     if n == 0.0:
         return (0.0, 0.0, 0.0)  # GLSL leaves this undefined; zero keeps images NaN-free
-    return (a[0] / n, a[1] / n, a[2] / n)
+    r = 1.0 / n  # one division, three multiplications
+    return (a[0] * r, a[1] * r, a[2] * r)
 
 
 @njit(cache=True, inline="always")

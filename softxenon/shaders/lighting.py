@@ -22,15 +22,29 @@ def diffuse_term(N, P, u):
     return scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), 0.0))
 
 
+@njit(cache=True, inline="always")
+def phong_power(x, shininess):
+    """max(x, 0) ^ shininess, skipping the costly pow where the answer is 0."""
+    if x <= 0.0 and shininess > 0.0:
+        return 0.0
+    return max(x, 0.0) ** shininess
+
+
 @njit(cache=True)
 def specular_term(N, P, u):
     L = normalize(sub(u.light_position, P))
     V = normalize(sub(u.view_position, P))
     R = reflect(neg(L), N)
-    return scale(mul(u.light_specular, u.specular), max(dot(R, V), 0.0) ** u.shininess)
+    return scale(mul(u.light_specular, u.specular), phong_power(dot(R, V), u.shininess))
 
 
 @njit(cache=True)
 def illuminate(N, P, u):
-    """ambient + diffuse + specular at world position P with unit normal N."""
-    return add(add(ambient_term(u), diffuse_term(N, P, u)), specular_term(N, P, u))
+    """ambient + diffuse + specular at world position P with unit normal N (the three
+    terms above, with L computed once)."""
+    L = normalize(sub(u.light_position, P))
+    V = normalize(sub(u.view_position, P))
+    R = reflect(neg(L), N)
+    diffuse = scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), 0.0))
+    specular = scale(mul(u.light_specular, u.specular), phong_power(dot(R, V), u.shininess))
+    return add(add(ambient_term(u), diffuse), specular)
