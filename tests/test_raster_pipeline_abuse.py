@@ -172,7 +172,7 @@ def test_extreme_shininess(tmp_path, shininess):
 
 
 @pytest.mark.parametrize("side,filter", [(1, "mipmap"), (1, "nearest"), (8192, "linear"),
-                                         (8192, "nearest")])
+                                         (8192, "nearest"), (8192, "mipmap")])
 def test_extreme_texture_sizes(tmp_path, side, filter):
     texels = np.zeros((side, side, 3), np.uint8)
     texels[..., 0] = 255  # red

@@ -271,7 +271,7 @@ def test_rendered_quad_minified_two_to_one_samples_mip_level_one():
     levels = [np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])]
     for level, colour in enumerate(levels):  # paint levels 0, 1, 2 flat green, red, blue
         o, n = t.offsets[level], t.widths[level] * t.heights[level]
-        t.texels[o:o + n] = colour
+        t.texels[o:o + n] = colour * 255
     # an NDC quad of -0.5..0.5 on a 64x64 framebuffer is 32x32 pixels, uv 0..1 over it
     quad = vertex_array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]],
                         [[0, 0], [1, 0], [1, 1], [0, 1]])

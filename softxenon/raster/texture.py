@@ -1,8 +1,9 @@
 """Stage 5 (called from the fragment shader), texture sampling as OpenGL does it.
 
-A :class:`Texture` holds a mip chain built once per texture: every level's RGB texels,
-as floats k/255 exactly like an RGBA8 GL texture, flattened into one (texels, 3) array,
-level L starting at row ``offsets[L]`` and measuring ``widths[L]`` x ``heights[L]``.
+A :class:`Texture` holds a mip chain built once per texture: every level's RGB texels as
+8-bit values, like an RGBA8 GL texture (read as k / 255), flattened into one (texels, 3)
+uint8 array, level L starting at row ``offsets[L]`` and measuring ``widths[L]`` x
+``heights[L]``.  Bytes, not floats: a quarter of the memory and of the cache traffic.
 Row 0 of level 0 is the image's bottom row, so uv (0, 0) is its bottom-left corner.
 
 Filters (``Texture.filter``), all with REPEAT wrapping on both axes:
@@ -25,25 +26,29 @@ from softxenon.raster.conventions import FILTER_CODES, FILTER_LINEAR, FILTER_NEA
 from softxenon.raster.jit import njit
 
 Texture = namedtuple("Texture", ["texels", "offsets", "widths", "heights", "filter"])
+INV_255 = 1.0 / 255.0  # an 8-bit texel k reads as k / 255
 
 
 # --- building (numpy, once per texture) ----------------------------------------------------
 
 def _downsample(level: np.ndarray) -> np.ndarray:
-    """One glGenerateMipmap step, as Mesa does it: a bilinear blit to half size (a 2x2
-    box for even sizes), clamped at the edges, stored back as 8-bit."""
+    """One glGenerateMipmap step, as Mesa does it: a bilinear blit to half size, clamped at
+    the edges, stored back as 8-bit.  For an even side that is a plain 2x2 box."""
     h, w = level.shape[:2]
     nh, nw = max(h // 2, 1), max(w // 2, 1)
+    if h % 2 == 0 and w % 2 == 0:  # the common case, in integers: no big float copies
+        s = level.reshape(nh, 2, nw, 2, -1).sum(axis=(1, 3), dtype=np.uint16)
+        return np.rint(s / np.float32(4.0)).astype(np.uint8)
 
     def taps(n_src, n_dst):
         s = (np.arange(n_dst) + 0.5) * (n_src / n_dst) - 0.5
         i0 = np.floor(s).astype(np.int64)
-        f = s - i0
+        f = (s - i0).astype(np.float32)
         return np.clip(i0, 0, n_src - 1), np.clip(i0 + 1, 0, n_src - 1), f
 
     y0, y1, fy = taps(h, nh)
     x0, x1, fx = taps(w, nw)
-    src = level.astype(np.float64)
+    src = level.astype(np.float32)
     rows = src[y0] * (1 - fy)[:, None, None] + src[y1] * fy[:, None, None]
     out = rows[:, x0] * (1 - fx)[None, :, None] + rows[:, x1] * fx[None, :, None]
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)
@@ -64,9 +69,8 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
         widths.append(lv.shape[1])
         flat.append(lv.reshape(-1, 3))
         total += lv.shape[0] * lv.shape[1]
-    texels = (np.concatenate(flat).astype(np.float32) / np.float32(255.0))
     return Texture(
-        texels=np.ascontiguousarray(texels),
+        texels=np.ascontiguousarray(np.concatenate(flat)),
         offsets=np.array(offsets, dtype=np.int64),
         widths=np.array(widths, dtype=np.int64),
         heights=np.array(heights, dtype=np.int64),
@@ -80,7 +84,7 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
 def texel(tex, level, x, y):
     """Texel (x, y) of a level; x and y must already be wrapped into the level."""
     i = tex.offsets[level] + y * tex.widths[level] + x
-    return tex.texels[i, 0], tex.texels[i, 1], tex.texels[i, 2]
+    return tex.texels[i, 0] * INV_255, tex.texels[i, 1] * INV_255, tex.texels[i, 2] * INV_255
 
 
 @njit(cache=True, inline="always")
