@@ -79,6 +79,8 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
 
 
 # --- sampling (jitted, per fragment) -------------------------------------------------------
+# (np.floor, not math.floor: in numba math.floor returns an int64, which overflows for a
+# huge uv and then indexes out of bounds)
 
 @njit(cache=True, inline="always")
 def texel(tex, level, x, y):
@@ -92,8 +94,8 @@ def sample_nearest(tex, level, u, v):
     # REPEAT first (fract), so that huge uv never overflow an integer
     w = tex.widths[level]
     h = tex.heights[level]
-    x = min(int(math.floor((u - math.floor(u)) * w)), w - 1)
-    y = min(int(math.floor((v - math.floor(v)) * h)), h - 1)
+    x = min(int(np.floor((u - np.floor(u)) * w)), w - 1)
+    y = min(int(np.floor((v - np.floor(v)) * h)), h - 1)
     return texel(tex, level, x, y)
 
 
@@ -101,10 +103,10 @@ def sample_nearest(tex, level, u, v):
 def sample_linear(tex, level, u, v):
     w = tex.widths[level]
     h = tex.heights[level]
-    s = (u - math.floor(u)) * w - 0.5  # REPEAT first; texel centres at +0.5
-    t = (v - math.floor(v)) * h - 0.5
-    fs = math.floor(s)
-    ft = math.floor(t)
+    s = (u - np.floor(u)) * w - 0.5  # REPEAT first; texel centres at +0.5
+    t = (v - np.floor(v)) * h - 0.5
+    fs = np.floor(s)
+    ft = np.floor(t)
     fx = s - fs
     fy = t - ft
     # s is in [-0.5, w - 0.5), so the left texel is -1..w-1: wrap with a compare, not a %
@@ -167,7 +169,7 @@ def texture(tex, uv, duv):
     if lod <= 0.0:
         return sample_linear(tex, 0, u, v)  # magnification: GL_LINEAR on the base level
     top = tex.offsets.shape[0] - 1
-    d = math.floor(lod)
+    d = np.floor(lod)
     if d >= top:
         return sample_linear(tex, top, u, v)
     f = lod - d

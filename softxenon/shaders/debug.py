@@ -27,6 +27,8 @@ interpolated with the screen-space barycentrics, i.e. without perspective correc
 import math
 from collections import namedtuple
 
+import numpy as np
+
 from softxenon.raster.texture import level_of_detail
 from softxenon.shaders import ShaderProgram, Uniforms
 from softxenon.shaders.glsl import (clamp, mat3_mul, mat4_mul, mix, normal_of, normalize, njit, position_of,
@@ -66,9 +68,10 @@ def debug_vertex(vertex, u, out):
 @njit(cache=True)
 def uv_checker(s, t):
     """A checkerboard of CHECKER x CHECKER cells per uv unit, tinted red by u, green by v."""
-    cell = (math.floor(s * CHECKER) + math.floor(t * CHECKER)) % 2.0
-    fs = s - math.floor(s)
-    ft = t - math.floor(t)
+    # np.floor stays a float; numba's math.floor is an int64 and overflows for a huge uv
+    cell = (np.floor(s * CHECKER) + np.floor(t * CHECKER)) % 2.0
+    fs = s - np.floor(s)
+    ft = t - np.floor(t)
     base = 0.3 + 0.7 * cell
     return (base * (0.35 + 0.65 * fs), base * (0.35 + 0.65 * ft), base * 0.55)
 
