@@ -24,10 +24,13 @@ Triangles with a non-finite coordinate are dropped here.
 
 import math
 
+import numpy as np
+
 from softxenon.raster.conventions import GUARD_BAND, W_EPSILON
 from softxenon.raster.jit import njit
 
 N_PLANES = 7
+NON_FINITE = 1 << N_PLANES  # an outcode bit of its own: such triangles are dropped
 MAX_POLY = 16  # 3 vertices + at most one more per plane
 
 
@@ -73,15 +76,19 @@ def clip_triangles(indices, n_vertices, clip, varyings, tris):
     n_var = varyings.shape[1]
     poly = [0] * MAX_POLY
     tmp = [0] * MAX_POLY
+    # outcodes once per vertex (a vertex is shared by about six triangles)
+    codes = np.empty(n_vertices, dtype=np.int32)
+    for i in range(n_vertices):
+        codes[i] = outcode(clip, i) if is_finite_vertex(clip, i) else NON_FINITE
     for t in range(indices.shape[0] // 3):
         a = indices[3 * t]
         b = indices[3 * t + 1]
         c = indices[3 * t + 2]
         if a >= n_vertices or b >= n_vertices or c >= n_vertices:
             continue  # a bad index never reads out of bounds
-        if not (is_finite_vertex(clip, a) and is_finite_vertex(clip, b) and is_finite_vertex(clip, c)):
+        ca, cb, cc = codes[a], codes[b], codes[c]
+        if ((ca | cb | cc) & NON_FINITE) != 0:
             continue
-        ca, cb, cc = outcode(clip, a), outcode(clip, b), outcode(clip, c)
         if (ca & cb & cc) != 0:
             continue  # wholly outside one plane
         if (ca | cb | cc) == 0:  # wholly inside: pass through

@@ -1,7 +1,8 @@
 """The pipeline in order: one draw call is four stage calls.
 
     vertices --vertex--> clip positions + varyings --clip--> triangles
-             --setup--> window-space triangles --rasterize (+ fragment shader)--> framebuffer
+             --setup--> window-space triangles, binned into row bands
+             --rasterize (+ fragment shader)--> framebuffer
 
 Rasterization has two passes (see rasterize.py): visibility (coverage + depth test) and
 shading.  :meth:`Pipeline.draw` runs both for one draw at once, as glDrawElements would.
@@ -26,7 +27,7 @@ import numpy as np
 from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.framebuffer import Framebuffer
-from softxenon.raster.rasterize import rasterize_depth
+from softxenon.raster.rasterize import BANDS, bin_triangles, rasterize_depth
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
 
@@ -72,6 +73,8 @@ class _Geometry:
     inv_w: np.ndarray = None
     bbox: np.ndarray = None
     varyings: np.ndarray = None
+    starts: np.ndarray = None  # the triangles of each row band (rasterize.bin_triangles)
+    lists: np.ndarray = None
 
 
 class Pipeline:
@@ -112,7 +115,8 @@ class Pipeline:
             return g.stats
         self._geometry(g, buf, program.varyings, vertices, indices, cull)
         fb = self.framebuffer
-        g.stats.depth_passed = self._banded(rasterize_depth, g.kept, g.xy, g.z, g.bbox, fb.depth, fb.ids, g.token)
+        g.stats.depth_passed = self._banded(rasterize_depth, g.kept, g.starts, g.lists, g.xy, g.z, g.bbox,
+                                            fb.depth, fb.ids, g.token)
         if g.stats.depth_passed:
             self._queue.append(g)
         return g.stats
@@ -121,8 +125,9 @@ class Pipeline:
         """Shading pass of every queued draw: each pixel once, by the draw that owns it."""
         fb = self.framebuffer
         for g in self._queue:
-            g.stats.fragments = self._banded(g.linked.draw_triangles, g.kept, g.vid, g.xy, g.inv_w, g.bbox,
-                                             g.varyings, g.uniforms, g.texture, fb.color, fb.ids, g.token)
+            g.stats.fragments = self._banded(g.linked.draw_triangles, g.kept, g.starts, g.lists, g.vid, g.xy,
+                                             g.inv_w, g.bbox, g.varyings, g.uniforms, g.texture, fb.color,
+                                             fb.ids, g.token)
         self._queue.clear()
 
     # --- the stages ------------------------------------------------------------------------
@@ -132,7 +137,7 @@ class Pipeline:
         # 1. vertex: clip positions and varyings of every unique vertex (room for clipping)
         clip = buf.get("clip", n + 64, (4,), np.float64)
         var = buf.get(f"varyings{nv}", n + 64, (nv,), np.float32)
-        g.linked.run_vertex_shader(vertices, g.uniforms, clip, var)
+        self._vertex_stage(g.linked, vertices, g.uniforms, clip, var)
         # 2. clip: assemble triangles, clip them; grow the buffers and retry if too small
         tris = buf.get("tris", t + 64, (3,), np.int64)
         while True:
@@ -154,6 +159,25 @@ class Pipeline:
         g.kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, g.vid, g.xy, g.z, g.inv_w, g.bbox)
         g.stats.triangles_set_up = g.kept
         g.varyings = var
+        # binning: each row band's list of triangles
+        g.starts = buf.get("starts", BANDS + 1, (), np.int64)
+        g.lists = buf.get("lists", g.kept + 2 * BANDS, (), np.int64)
+        needed = bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
+        if needed > g.lists.shape[0]:
+            g.lists = buf.get("lists", needed, (), np.int64)
+            bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
+
+    def _vertex_stage(self, linked, vertices, uniforms, clip, var):
+        """Vertices are independent: big meshes are cut into one slice per thread."""
+        n = vertices.shape[0]
+        if self.threads == 1 or n < 4096:
+            linked.run_vertex_shader(vertices, uniforms, clip, var)
+            return
+        cuts = np.linspace(0, n, self.threads + 1).astype(np.int64)
+        jobs = [self._pool.submit(linked.run_vertex_shader, vertices[a:b], uniforms, clip[a:b], var[a:b])
+                for a, b in zip(cuts[:-1], cuts[1:])]
+        for j in jobs:
+            j.result()
 
     def _banded(self, kernel, kept, *args):
         """Run a raster kernel over the framebuffer's row bands, on every thread."""

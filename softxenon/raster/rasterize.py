@@ -72,19 +72,51 @@ def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
     return u, v
 
 
+@njit(cache=True, inline="always")
+def band_layout(height):
+    """(number of row bands, rows per band) for a framebuffer ``height`` rows high."""
+    n_bands = min(BANDS, height)
+    return n_bands, (height + n_bands - 1) // n_bands
+
+
+@njit(cache=True)
+def bin_triangles(kept, bbox, height, starts, lists):
+    """Sort triangles into the row bands their boxes touch, keeping submission order (a
+    counting sort): band b's triangles are lists[starts[b]:starts[b + 1]], so a band's
+    raster loop visits only its own.  Returns the number of entries needed; when that is
+    more than ``lists`` holds, nothing is written to it and the caller grows it."""
+    n_bands, band_rows = band_layout(height)
+    for b in range(n_bands + 1):
+        starts[b] = 0
+    for t in range(kept):
+        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
+            starts[b + 1] += 1
+    for b in range(n_bands):
+        starts[b + 1] += starts[b]
+    total = starts[n_bands]
+    if total > lists.shape[0]:
+        return total
+    fill = starts[:n_bands].copy()
+    for t in range(kept):
+        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
+            lists[fill[b]] = t
+            fill[b] += 1
+    return total
+
+
 @njit(cache=True, nogil=True)
-def rasterize_depth(kept, xy, z, bbox, depth, ids, token, first_band, band_step):
+def rasterize_depth(kept, starts, lists, xy, z, bbox, depth, ids, token, first_band, band_step):
     """Pass 1: coverage (edge functions, fill rule) and the depth test, for bands
     first_band, first_band + band_step, ... of the framebuffer's rows."""
     height = depth.shape[0]
-    n_bands = min(BANDS, height)
-    band_rows = (height + n_bands - 1) // n_bands
+    n_bands, band_rows = band_layout(height)
     base = token << 32
     won = 0
     for band in range(first_band, n_bands, band_step):
         y_lo = band * band_rows
         y_hi = min(y_lo + band_rows, height) - 1
-        for t in range(kept):
+        for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
+            t = lists[j]
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:
@@ -128,16 +160,16 @@ def rasterize_depth(kept, xy, z, bbox, depth, ids, token, first_band, band_step)
     return won
 
 
-def draw_triangles(kept, vid, xy, inv_w, bbox, varyings, u, tex, color, ids, token, first_band, band_step):
+def draw_triangles(kept, starts, lists, vid, xy, inv_w, bbox, varyings, u, tex, color, ids, token, first_band,
+                   band_step):
     n_var = varyings.shape[1]
     height = color.shape[0]
     mipmapped = tex.filter == FILTER_MIPMAP
-    # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands first_band,
-    # first_band + band_step, ... (one thread each, see pipeline.py).  A band walks every
-    # triangle in submission order and owns its rows' pixels: no write races, and the
-    # image is the same whatever the number of threads.
-    n_bands = min(BANDS, height)
-    band_rows = (height + n_bands - 1) // n_bands
+    # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
+    # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
+    # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:
+    # no write races, and the image is the same whatever the number of threads.
+    n_bands, band_rows = band_layout(height)
     base = token << 32
     shaded = 0
     for band in range(first_band, n_bands, band_step):
@@ -145,7 +177,8 @@ def draw_triangles(kept, vid, xy, inv_w, bbox, varyings, u, tex, color, ids, tok
         y_hi = min(y_lo + band_rows, height) - 1
         frag = np.empty(n_var, dtype=np.float32)  # the interpolated varyings of one fragment
         count = 0
-        for t in range(kept):
+        for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
+            t = lists[j]
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:

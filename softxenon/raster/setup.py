@@ -15,6 +15,8 @@ Degenerate triangles (zero area after snapping) and triangles that cover no pixe
 centre's bounding box are rejected here, so the rasterizer never sees them.
 """
 
+import numpy as np
+
 from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, SUBPIXEL_BITS
 from softxenon.raster.jit import njit
 
@@ -24,20 +26,37 @@ CULL_BACK = 1
 
 @njit(cache=True)
 def setup_triangles(tris, n_tris, clip, width, height, cull, vid, xy, z, inv_w, bbox):
+    # the perspective divide and viewport transform, once per vertex (the triangles of a
+    # mesh share their vertices); rows up to the largest index used are all written
+    n_used = 0
+    for t in range(n_tris):
+        for k in range(3):
+            n_used = max(n_used, tris[t, k] + 1)
+    win_x = np.empty(n_used, dtype=np.int64)
+    win_y = np.empty(n_used, dtype=np.int64)
+    win_z = np.empty(n_used, dtype=np.float64)
+    win_iw = np.empty(n_used, dtype=np.float64)
+    for i in range(n_used):
+        w = clip[i, 3]
+        iw = 1.0 / w if w != 0.0 else 0.0
+        # viewport transform: NDC [-1, 1] -> [0, width] x [0, height], y up
+        xw = (clip[i, 0] * iw + 1.0) * 0.5 * width * SUBPIXEL
+        yw = (clip[i, 1] * iw + 1.0) * 0.5 * height * SUBPIXEL
+        if not (abs(xw) < 1e15 and abs(yw) < 1e15):
+            xw = yw = 0.0  # a vertex the clip stage dropped (behind the eye, NaN): unused
+        win_x[i] = round(xw)  # snap to the sub-pixel grid
+        win_y[i] = round(yw)
+        win_z[i] = min(max(clip[i, 2] * iw * 0.5 + 0.5, 0.0), 1.0)
+        win_iw[i] = iw
     kept = 0
     for t in range(n_tris):
         for k in range(3):
             i = tris[t, k]
-            w = clip[i, 3]
-            iw = 1.0 / w
-            # viewport transform: NDC [-1, 1] -> [0, width] x [0, height], y up
-            xw = (clip[i, 0] * iw + 1.0) * 0.5 * width
-            yw = (clip[i, 1] * iw + 1.0) * 0.5 * height
             vid[kept, k] = i
-            xy[kept, k, 0] = round(xw * SUBPIXEL)  # snap to the sub-pixel grid
-            xy[kept, k, 1] = round(yw * SUBPIXEL)
-            z[kept, k] = min(max(clip[i, 2] * iw * 0.5 + 0.5, 0.0), 1.0)
-            inv_w[kept, k] = iw
+            xy[kept, k, 0] = win_x[i]
+            xy[kept, k, 1] = win_y[i]
+            z[kept, k] = win_z[i]
+            inv_w[kept, k] = win_iw[i]
         x0, y0 = xy[kept, 0, 0], xy[kept, 0, 1]
         x1, y1 = xy[kept, 1, 0], xy[kept, 1, 1]
         x2, y2 = xy[kept, 2, 0], xy[kept, 2, 1]
