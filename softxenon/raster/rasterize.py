@@ -73,6 +73,25 @@ def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
 
 
 @njit(cache=True, inline="always")
+def edge_functions(xy, t, px, py):
+    """Triangle t's edge steps and its three edge functions at the centre of pixel
+    (px, py): (a0, b0, a1, b1, a2, b2, e0, e1, e2).  Edge k is opposite vertex k and
+    E_k(p) = a_k * (p.x - x) + b_k * (p.y - y) for a point (x, y) on it, so stepping one
+    pixel right adds a_k * SUBPIXEL and one row up adds b_k * SUBPIXEL; e0 + e1 + e2 is
+    twice the triangle's area wherever it is taken."""
+    x0, y0 = xy[t, 0, 0], xy[t, 0, 1]
+    x1, y1 = xy[t, 1, 0], xy[t, 1, 1]
+    x2, y2 = xy[t, 2, 0], xy[t, 2, 1]
+    a0, b0 = y1 - y2, x2 - x1
+    a1, b1 = y2 - y0, x0 - x2
+    a2, b2 = y0 - y1, x1 - x0
+    cx = px * SUBPIXEL + HALF_PIXEL
+    cy = py * SUBPIXEL + HALF_PIXEL
+    return (a0, b0, a1, b1, a2, b2,
+            a0 * (cx - x1) + b0 * (cy - y1), a1 * (cx - x2) + b1 * (cy - y2), a2 * (cx - x0) + b2 * (cy - y0))
+
+
+@njit(cache=True, inline="always")
 def band_layout(height):
     """(number of row bands, rows per band) for a framebuffer ``height`` rows high."""
     n_bands = min(BANDS, height)
@@ -121,24 +140,13 @@ def rasterize_depth(kept, starts, lists, xy, z, bbox, depth, ids, token, first_b
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:
                 continue
-            x0, y0 = xy[t, 0, 0], xy[t, 0, 1]
-            x1, y1 = xy[t, 1, 0], xy[t, 1, 1]
-            x2, y2 = xy[t, 2, 0], xy[t, 2, 1]
-            # edge k is opposite vertex k; E_k(p) = A_k * p.x + B_k * p.y + C_k
-            a0, b0 = y1 - y2, x2 - x1
-            a1, b1 = y2 - y0, x0 - x2
-            a2, b2 = y0 - y1, x1 - x0
-            bias0 = top_left_bias(b0, y2 - y1)
-            bias1 = top_left_bias(b1, y0 - y2)
-            bias2 = top_left_bias(b2, y1 - y0)
-            inv_area = 1.0 / (b2 * (y2 - y0) + a2 * (x2 - x0))
-            z0, z1, z2 = z[t, 0], z[t, 1], z[t, 2]
             px0, px1 = bbox[t, 0], bbox[t, 2]
-            cx = px0 * SUBPIXEL + HALF_PIXEL  # the first pixel centre of the box
-            cy = py0 * SUBPIXEL + HALF_PIXEL
-            row0 = a0 * (cx - x1) + b0 * (cy - y1)
-            row1 = a1 * (cx - x2) + b1 * (cy - y2)
-            row2 = a2 * (cx - x0) + b2 * (cy - y0)
+            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(xy, t, px0, py0)
+            bias0 = top_left_bias(b0, -a0)  # an edge's dy is -a
+            bias1 = top_left_bias(b1, -a1)
+            bias2 = top_left_bias(b2, -a2)
+            inv_area = 1.0 / (row0 + row1 + row2)
+            z0, z1, z2 = z[t, 0], z[t, 1], z[t, 2]
             tag = base | t
             for py in range(py0, py1 + 1):
                 e0, e1, e2 = row0, row1, row2
@@ -184,22 +192,11 @@ def draw_triangles(kept, starts, lists, vid, xy, inv_w, bbox, varyings, u, tex, 
             if py0 > py1:
                 continue
             i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
-            x0, y0 = xy[t, 0, 0], xy[t, 0, 1]
-            x1, y1 = xy[t, 1, 0], xy[t, 1, 1]
-            x2, y2 = xy[t, 2, 0], xy[t, 2, 1]
-            # edge k is opposite vertex k; E_k(p) = A_k * p.x + B_k * p.y + C_k
-            a0, b0 = y1 - y2, x2 - x1
-            a1, b1 = y2 - y0, x0 - x2
-            a2, b2 = y0 - y1, x1 - x0
-            inv_area = 1.0 / (b2 * (y2 - y0) + a2 * (x2 - x0))
+            px0, px1 = bbox[t, 0], bbox[t, 2]
+            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(xy, t, px0, py0)
+            inv_area = 1.0 / (row0 + row1 + row2)
             tag = base | t
             iw0, iw1, iw2 = inv_w[t, 0], inv_w[t, 1], inv_w[t, 2]
-            px0, px1 = bbox[t, 0], bbox[t, 2]
-            # edge functions at the first pixel centre of the box
-            cx = px0 * SUBPIXEL + HALF_PIXEL
-            cy = py0 * SUBPIXEL + HALF_PIXEL
-            row0 = a0 * (cx - x1) + b0 * (cy - y1)
-            row1 = a1 * (cx - x2) + b1 * (cy - y2)
             for py in range(py0, py1 + 1):
                 e0, e1 = row0, row1
                 for px in range(px0, px1 + 1):
