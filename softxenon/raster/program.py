@@ -4,7 +4,7 @@ The two stages that call shaders, ``vertex.run_vertex_shader`` and
 ``rasterize.draw_triangles``, are templates: they call the names ``vertex_shader`` and
 ``fragment_shader``.  :func:`link` writes a small module that imports the program's two
 functions under those names and carries a copy of the two templates, and compiles it
-with numba's on-disk cache.  The shaders are then inlined into the loops (no indirect
+with numba's on-disk cache.  The shaders are compiled with the loops (no indirect
 call per fragment) and a second run of softxenon loads the machine code from disk
 instead of compiling again.
 
@@ -79,9 +79,10 @@ from {vmod} import {vname} as _vertex_source
 from {fmod} import {fname} as _fragment_source
 
 # plain functions are compiled here; ones already jitted are used as they are
-# inlined into the loops (numba IR inlining): no call, no reference counting per pixel
+# compiled into the same machine code as the loops, where LLVM may inline them (forcing
+# numba-level inlining of the fragment shader measured slower: a bigger loop body)
 vertex_shader = njit(inline="always")(getattr(_vertex_source, "py_func", _vertex_source))
-fragment_shader = njit(inline="always")(getattr(_fragment_source, "py_func", _fragment_source))
+fragment_shader = njit(getattr(_fragment_source, "py_func", _fragment_source))
 
 
 {body}
@@ -90,7 +91,7 @@ fragment_shader = njit(inline="always")(getattr(_fragment_source, "py_func", _fr
 
 def link(program):
     """The compiled module of a :class:`softxenon.shaders.ShaderProgram`: it has
-    ``run_vertex_shader`` and ``draw_triangles`` with the program's shaders inlined."""
+    ``run_vertex_shader`` and ``draw_triangles`` compiled with the program's shaders."""
     key = (program.name, program.vertex, program.fragment)
     if key in _linked:
         return _linked[key]
