@@ -285,3 +285,12 @@ def test_texture_of_non_finite_uv_is_black_not_a_crash():
     t = _tex2x2("mipmap")
     assert texture(t, (math.nan, 0.5), (0.0, 0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0)
     assert np.all(np.isfinite(texture(t, (1e30, -1e30), (1e30, 0.0, 0.0, 1e30))))
+
+
+def test_the_rasterizer_applies_the_documented_fill_rule():
+    # rasterize.top_left_bias is the jitted copy of conventions.is_top_left
+    from softxenon.raster.conventions import is_top_left
+    from softxenon.raster.rasterize import top_left_bias
+    for dx in (-3, -1, 0, 1, 3):
+        for dy in (-3, -1, 0, 1, 3):
+            assert (top_left_bias(dx, dy) == 0) == is_top_left(dx, dy), (dx, dy)

@@ -13,5 +13,4 @@ if os.environ.get("SOFTXENON_NO_JIT") == "1":
 import numba  # noqa: E402
 
 njit = numba.njit
-prange = numba.prange
 JIT_ENABLED = not numba.config.DISABLE_JIT
