@@ -377,10 +377,11 @@ def test_overlay_readout_and_help():
     out = overlay.compose(frame, s, 12.5)
     assert out is not frame and (frame == 77).all()  # the CPU frame is untouched
     changed = (out != frame).any(axis=2)
-    assert changed[:20, :40].any() and not changed[-20:, -40:].any()
+    # the readout sits bottom-left, clear of the bundled scene's light marker (top-left)
+    assert changed[-20:, :40].any() and not changed[:20, :].any() and not changed[-20:, -40:].any()
     s.help_visible = True
     with_help = overlay.compose(frame, s, 12.5)
-    assert (with_help != out).any()
+    assert (with_help != out)[:20, :40].any()  # the help screen, top-left
     assert overlay.compose(frame, fresh(), None, readout=False) is frame
     for keys, _ in c.HELP:
         assert keys in overlay.help_text()

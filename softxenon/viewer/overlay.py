@@ -87,16 +87,15 @@ def help_text() -> str:
 
 
 def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None, readout: bool = True) -> np.ndarray:
-    """``frame`` with the readout in the top-left corner and, when it is on, the help
-    screen below it: a copy, or ``frame`` itself when there is nothing to draw."""
+    """``frame`` with the readout in the bottom-left corner (the bundled scene's light
+    marker sits top-left) and, when it is on, the help screen in the top-left: a copy,
+    or ``frame`` itself when there is nothing to draw."""
     if not readout and not state.help_visible:
         return frame
     out = frame.copy()
-    y = 6
     if readout:
         patch = text_patch(readout_text(state, fps))
-        blend(out, patch, 6, y)
-        y += patch.shape[0] + 6
+        blend(out, patch, 6, max(out.shape[0] - patch.shape[0] - 6, 0))
     if state.help_visible:
-        blend(out, text_patch(help_text()), 6, y)
+        blend(out, text_patch(help_text()), 6, 6)
     return out
