@@ -8,6 +8,8 @@ GL shader compile and buffer/texture upload), frames are timed INTERLEAVED -- cp
 cpu, gl, ... -- so that load from other processes hits both columns alike.  Both times
 include the readback into a numpy image; the GL time runs to glFinish.  The table gives
 the median ms per frame of each and the ratio CPU / OpenGL (below 1.0: the CPU is faster).
+llvmpipe runs as it comes (GALLIVM_PERF unset), the way a user's OpenGL program would
+get it; the reference images use ``no_aos_sampling`` instead, which is slower.
 
 Outside the table (selected by ``--case`` like the rest):
 
@@ -216,7 +218,7 @@ if which == "cpu":
     Renderer().render(scene, draws=draws)
 else:
     from softxenon.gl import GLRenderer
-    GLRenderer("egl").render(scene, draws=draws)
+    GLRenderer("egl", gallivm_perf=None).render(scene, draws=draws)
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 try:  # ru_maxrss keeps the parent's high-water mark across fork+exec; VmHWM does not
     with open("/proc/self/status") as f:
@@ -330,7 +332,7 @@ def run(args) -> int:
         try:
             configure_llvmpipe()
             from softxenon.gl import GLRenderer
-            gl = GLRenderer("egl")
+            gl = GLRenderer("egl", gallivm_perf=None)
             result["gl"] = dict(renderer=gl.info.get("GL_RENDERER", "?"), version=gl.info.get("GL_VERSION", "?"),
                                 threads=os.environ.get("LP_NUM_THREADS", "default (all cores)"))
         except (GLUnavailable, ImportError) as exc:

@@ -33,7 +33,7 @@ import numpy as np
 
 from softxenon import scene as scenes
 from softxenon import transforms
-from softxenon.gl.context import create_context, gl_function
+from softxenon.gl.context import REFERENCE_GALLIVM_PERF, create_context, gl_function
 
 SHADER_DIR = Path(__file__).resolve().parent / "shaders"
 PROGRAMS = ("phong", "gouraud", "unlit")
@@ -60,12 +60,15 @@ def _key(a: np.ndarray):
 
 
 class GLRenderer:
-    def __init__(self, backend: str = "egl", resources: scenes.ResourceCache | None = None):
+    def __init__(self, backend: str = "egl", resources: scenes.ResourceCache | None = None,
+                 gallivm_perf: str | None = REFERENCE_GALLIVM_PERF):
+        """``gallivm_perf``: llvmpipe's GALLIVM_PERF for this process (the reference's by
+        default; None leaves llvmpipe as it comes, which the benchmark times)."""
         import moderngl
 
         self.moderngl = moderngl
         self.backend = backend
-        self.ctx = create_context(backend)
+        self.ctx = create_context(backend, gallivm_perf)
         self.resources = resources or scenes.ResourceCache()
         self.info = dict(self.ctx.info)
         with self.ctx:
