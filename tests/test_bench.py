@@ -57,7 +57,7 @@ def test_bench_unknown_case_is_a_user_error(capsys):
 def test_bench_without_gl_prints_the_cpu_column_alone(monkeypatch, capsys):
     from softxenon.gl import GLUnavailable, renderer
 
-    def no_gl(backend):
+    def no_gl(backend, gallivm_perf=None):
         raise GLUnavailable("no OpenGL egl stack (test)")
 
     monkeypatch.setattr(renderer, "create_context", no_gl)
