@@ -21,6 +21,12 @@ def add_scene_arguments(parser, output_default="softxenon.png"):
                         help="lighting model (default: the scene's)")
 
 
+def add_render_flags(parser):
+    """The flags ``render`` and ``reference`` share besides the scene arguments."""
+    parser.add_argument("--cull", action="store_true", help="cull back faces (off by default, as in the seed)")
+    parser.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
+
+
 def scene_from_args(args):
     from softxenon.scene import load_scene_or_obj
     scene = load_scene_or_obj(args.scene)

@@ -5,15 +5,14 @@ from __future__ import annotations
 import sys
 import time
 
-from softxenon.commands import add_scene_arguments, save_png, scene_from_args
+from softxenon.commands import add_render_flags, add_scene_arguments, save_png, scene_from_args
 
 
 def configure(parser):
     add_scene_arguments(parser)
     parser.add_argument("--shader", default=None, metavar="MODULE:NAME",
                         help="a custom shader program, e.g. examples/toon.py:toon (see the README)")
-    parser.add_argument("--cull", action="store_true", help="cull back faces (off by default, as in the seed)")
-    parser.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
+    add_render_flags(parser)
 
 
 def run(args) -> int:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 import time
 
-from softxenon.commands import add_scene_arguments, save_png, scene_from_args
+from softxenon.commands import add_render_flags, add_scene_arguments, save_png, scene_from_args
 from softxenon.gl.context import BACKENDS
 
 
@@ -18,8 +18,7 @@ def configure(parser):
     add_scene_arguments(parser, output_default="reference.png")
     parser.add_argument("--backend", choices=BACKENDS, default="egl",
                         help="how to reach Mesa: egl (default) or osmesa")
-    parser.add_argument("--cull", action="store_true", help="cull back faces (off by default, as in the seed)")
-    parser.add_argument("--quiet", "-q", action="store_true", help="print nothing on success")
+    add_render_flags(parser)
 
 
 def run(args) -> int:

@@ -42,7 +42,14 @@ _MAX_CACHED = 512  # uploads kept before the caches are emptied (arrays made fre
 
 
 def shader_source(name: str, stage: str) -> str:
-    return (SHADER_DIR / f"{name}.{stage}.glsl").read_text(encoding="utf-8")
+    """A shader's GLSL, with each ``#include "file.glsl"`` line replaced by that file
+    (GLSL 330 has no includes; Phong and Gouraud share lighting.glsl this way)."""
+    lines = []
+    for line in (SHADER_DIR / f"{name}.{stage}.glsl").read_text(encoding="utf-8").splitlines():
+        if line.startswith("#include "):
+            line = (SHADER_DIR / line.split('"')[1]).read_text(encoding="utf-8").rstrip("\n")
+        lines.append(line)
+    return "\n".join(lines) + "\n"
 
 
 def _f4(m) -> bytes:
