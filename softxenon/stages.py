@@ -263,6 +263,13 @@ def _wire(canvas, fit, p2, depth, edges, colour):
     canvas.lines(seg, _shade(colour, t[order]), width=0.5)
 
 
+def setup_buffers(n_vertices, n_triangles):
+    """Output arrays for raster/setup.py: setup_triangles (per vertex, then per triangle)."""
+    n_vertices, n_triangles = max(n_vertices, 1), max(n_triangles, 1)
+    return [np.zeros((n_vertices, 2), np.int32), np.zeros(n_vertices), np.zeros(n_vertices),
+            np.zeros((n_triangles, 3), np.int64), np.zeros((n_triangles, 4), np.int32)]
+
+
 def clip_draw(mvp, d):
     """The vertex and clip stages on one draw's positions: (clip positions with the new
     vertices appended, the triangles that leave the clip stage, the count of original
@@ -734,8 +741,7 @@ def screen_triangles(ctx, shared):
         # the same stages by hand, once more with back faces culled, to count them
         clip, tris, n = clip_draw(ctx.projection @ ctx.view @ d.model, d)
         n_tris = len(tris)
-        bufs = [np.zeros((max(n_tris, 1), 3), np.int64), np.zeros((max(n_tris, 1), 3, 2), np.int64),
-                np.zeros((max(n_tris, 1), 3)), np.zeros((max(n_tris, 1), 3)), np.zeros((max(n_tris, 1), 4), np.int64)]
+        bufs = setup_buffers(len(clip), n_tris)
         kept = setup_triangles(tris, n_tris, clip, W, H, CULL_NONE, *bufs)
         front = setup_triangles(tris, n_tris, clip, W, H, CULL_BACK, *bufs)
         setup_counts["kept"] += kept
@@ -838,10 +844,10 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
     n = len(d.vertices)
     clip = np.zeros((n, 4))
     clip[:] = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
-    bufs = [np.zeros((2, 3), np.int64), np.zeros((2, 3, 2), np.int64), np.zeros((2, 3)), np.zeros((2, 3)),
-            np.zeros((2, 4), np.int64)]
+    bufs = setup_buffers(n, 2)
     kept = setup_triangles(pair, 2, clip, W, H, CULL_NONE, *bufs)
-    xy = bufs[1][:kept] / 256.0
+    win_xy, vid = bufs[0], bufs[3]
+    xy = win_xy[vid[:kept]] / 256.0  # (kept, 3, 2): each triangle's snapped corners
     # each of the two drawn alone, as rasterkit.coverage does: who covers which pixel centre
     alone = Pipeline(W, H)
     masks = []

@@ -34,13 +34,24 @@ def test_vertex_lands_on_expected_pixel_centre():
 def test_setup_snaps_to_subpixels_and_maps_depth():
     clip = np.array([[0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.5, 1.0], [0.0, 1.0, -1.0, 1.0]])
     tris = np.array([[0, 1, 2]], np.int64)
-    vid = np.zeros((1, 3), np.int64); xy = np.zeros((1, 3, 2), np.int64)
-    z = np.zeros((1, 3)); iw = np.zeros((1, 3)); bbox = np.zeros((1, 4), np.int64)
-    kept = setup_triangles(tris, 1, clip, 8, 4, 0, vid, xy, z, iw, bbox)
-    assert kept == 1
-    assert xy[0].tolist() == [[4 * 256, 2 * 256], [8 * 256, 2 * 256], [4 * 256, 4 * 256]]
-    assert z[0].tolist() == [0.5, 0.75, 0.0]   # z_window = z_ndc / 2 + 1/2
+    win_xy = np.zeros((3, 2), np.int32); win_z = np.zeros(3); win_iw = np.zeros(3)
+    vid = np.zeros((1, 3), np.int64); bbox = np.zeros((1, 4), np.int32)
+    kept = setup_triangles(tris, 1, clip, 8, 4, 0, win_xy, win_z, win_iw, vid, bbox)
+    assert kept == 1 and vid[0].tolist() == [0, 1, 2]
+    assert win_xy.tolist() == [[4 * 256, 2 * 256], [8 * 256, 2 * 256], [4 * 256, 4 * 256]]
+    assert win_z.tolist() == [0.5, 0.75, 0.0]   # z_window = z_ndc / 2 + 1/2
+    assert win_iw.tolist() == [1.0, 1.0, 1.0]
     assert bbox[0].tolist() == [4, 2, 7, 3]    # centres 4.5..7.5 x 2.5..3.5
+
+
+def test_setup_turns_clockwise_triangles_and_compacts_in_place():
+    # triangle 0 is degenerate, triangle 1 clockwise: one kept, re-ordered, written over row 0
+    clip = np.array([[0.0, 0.0, 0.0, 1.0], [0.5, 0.0, 0.0, 1.0], [0.0, 0.5, 0.0, 1.0]])
+    tris = np.array([[0, 0, 1], [0, 2, 1]], np.int32)
+    win_xy = np.zeros((3, 2), np.int32); win_z = np.zeros(3); win_iw = np.zeros(3)
+    bbox = np.zeros((2, 4), np.int32)
+    kept = setup_triangles(tris, 2, clip, 8, 8, 0, win_xy, win_z, win_iw, tris, bbox)
+    assert kept == 1 and tris[0].tolist() == [0, 1, 2]
 
 
 def test_back_face_culling_only_when_asked():

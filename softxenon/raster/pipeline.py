@@ -67,11 +67,11 @@ class _Geometry:
     token: int
     stats: DrawStats
     kept: int = 0
-    vid: np.ndarray = None
-    xy: np.ndarray = None
-    z: np.ndarray = None
-    inv_w: np.ndarray = None
+    vid: np.ndarray = None     # per triangle (setup)
     bbox: np.ndarray = None
+    win_xy: np.ndarray = None  # per vertex (setup)
+    win_z: np.ndarray = None
+    win_iw: np.ndarray = None
     varyings: np.ndarray = None
     starts: np.ndarray = None  # the triangles of each row band (rasterize.bin_triangles)
     lists: np.ndarray = None
@@ -115,8 +115,8 @@ class Pipeline:
             return g.stats
         self._geometry(g, buf, program.varyings, vertices, indices, cull)
         fb = self.framebuffer
-        g.stats.depth_passed = self._banded(rasterize_depth, g.kept, g.starts, g.lists, g.xy, g.z, g.bbox,
-                                            fb.depth, fb.ids, g.token)
+        g.stats.depth_passed = self._banded(rasterize_depth, g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z,
+                                            g.bbox, fb.depth, fb.ids, g.token)
         if g.stats.depth_passed:
             self._queue.append(g)
         return g.stats
@@ -125,9 +125,9 @@ class Pipeline:
         """Shading pass of every queued draw: each pixel once, by the draw that owns it."""
         fb = self.framebuffer
         for g in self._queue:
-            g.stats.fragments = self._banded(g.linked.draw_triangles, g.kept, g.starts, g.lists, g.vid, g.xy,
-                                             g.inv_w, g.bbox, g.varyings, g.uniforms, g.texture, fb.color,
-                                             fb.ids, g.token)
+            g.stats.fragments = self._banded(g.linked.draw_triangles, g.kept, g.starts, g.lists, g.vid,
+                                             g.win_xy, g.win_iw, g.bbox, g.varyings, g.uniforms, g.texture,
+                                             fb.color, fb.ids, g.token)
         self._queue.clear()
 
     # --- the stages ------------------------------------------------------------------------
@@ -139,32 +139,33 @@ class Pipeline:
         var = buf.get(f"varyings{nv}", n + 64, (nv,), np.float32)
         self._vertex_stage(g.linked, vertices, g.uniforms, clip, var)
         # 2. clip: assemble triangles, clip them; grow the buffers and retry if too small
-        tris = buf.get("tris", t + 64, (3,), np.int64)
+        tris = buf.get("tris", t + 64, (3,), np.int32)
         while True:
             n_tris, n_verts = clip_triangles(indices, n, clip, var, tris)
             if n_tris >= 0:
                 break
             clip = buf.get("clip", 2 * clip.shape[0], (4,), np.float64, keep_rows=n)
             var = buf.get(f"varyings{nv}", 2 * var.shape[0], (nv,), np.float32, keep_rows=n)
-            tris = buf.get("tris", 2 * tris.shape[0], (3,), np.int64)
+            tris = buf.get("tris", 2 * tris.shape[0], (3,), np.int32)
         g.stats.triangles_clipped = n_tris
         # 3. setup: to window space, cull, bounding boxes
-        cap = tris.shape[0]
-        g.vid = buf.get("vid", cap, (3,), np.int64)
-        g.xy = buf.get("xy", cap, (3, 2), np.int64)
-        g.z = buf.get("z", cap, (3,), np.float64)
-        g.inv_w = buf.get("inv_w", cap, (3,), np.float64)
-        g.bbox = buf.get("bbox", cap, (4,), np.int64)
+        cap_v = clip.shape[0]
+        g.win_xy = buf.get("win_xy", cap_v, (2,), np.int32)
+        g.win_z = buf.get("win_z", cap_v, (), np.float64)
+        g.win_iw = buf.get("win_iw", cap_v, (), np.float64)
+        g.vid = tris  # setup compacts the kept triangles in place
+        g.bbox = buf.get("bbox", tris.shape[0], (4,), np.int32)
         fb = self.framebuffer
-        g.kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, g.vid, g.xy, g.z, g.inv_w, g.bbox)
+        g.kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, g.win_xy, g.win_z, g.win_iw,
+                                 g.vid, g.bbox)
         g.stats.triangles_set_up = g.kept
         g.varyings = var
         # binning: each row band's list of triangles
         g.starts = buf.get("starts", BANDS + 1, (), np.int64)
-        g.lists = buf.get("lists", g.kept + 2 * BANDS, (), np.int64)
+        g.lists = buf.get("lists", g.kept + 2 * BANDS, (), np.int32)
         needed = bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
         if needed > g.lists.shape[0]:
-            g.lists = buf.get("lists", needed, (), np.int64)
+            g.lists = buf.get("lists", needed, (), np.int32)
             bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
 
     def _vertex_stage(self, linked, vertices, uniforms, clip, var):

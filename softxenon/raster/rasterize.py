@@ -16,7 +16,8 @@ later fragment replaces an earlier one only when strictly nearer, so "the fragme
 wins the depth test last" is exactly the colour GL's forward rendering leaves: the image
 is the same, the fragment shader runs once per pixel instead of once per layer.
 
-in   kept, vid, xy, z, inv_w, bbox   from the setup stage (triangles counter-clockwise)
+in   kept, vid, bbox                 from the setup stage (triangles counter-clockwise)
+     win_xy, win_z, win_iw           per vertex, from the setup stage
      varyings  float32 (cap, V)      per-vertex varyings (vertex and clip stages)
      u, tex                          uniforms and the draw's texture, for the shader
 out  color     float32 (H, W, 3)     row 0 is the bottom row (GL window coordinates)
@@ -73,15 +74,16 @@ def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
 
 
 @njit(cache=True, inline="always")
-def edge_functions(xy, t, px, py):
+def edge_functions(win_xy, vid, t, px, py):
     """Triangle t's edge steps and its three edge functions at the centre of pixel
     (px, py): (a0, b0, a1, b1, a2, b2, e0, e1, e2).  Edge k is opposite vertex k and
     E_k(p) = a_k * (p.x - x) + b_k * (p.y - y) for a point (x, y) on it, so stepping one
     pixel right adds a_k * SUBPIXEL and one row up adds b_k * SUBPIXEL; e0 + e1 + e2 is
     twice the triangle's area wherever it is taken."""
-    x0, y0 = xy[t, 0, 0], xy[t, 0, 1]
-    x1, y1 = xy[t, 1, 0], xy[t, 1, 1]
-    x2, y2 = xy[t, 2, 0], xy[t, 2, 1]
+    i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
+    x0, y0 = np.int64(win_xy[i0, 0]), np.int64(win_xy[i0, 1])  # int64: the products below
+    x1, y1 = np.int64(win_xy[i1, 0]), np.int64(win_xy[i1, 1])
+    x2, y2 = np.int64(win_xy[i2, 0]), np.int64(win_xy[i2, 1])
     a0, b0 = y1 - y2, x2 - x1
     a1, b1 = y2 - y0, x0 - x2
     a2, b2 = y0 - y1, x1 - x0
@@ -124,7 +126,7 @@ def bin_triangles(kept, bbox, height, starts, lists):
 
 
 @njit(cache=True, nogil=True)
-def rasterize_depth(kept, starts, lists, xy, z, bbox, depth, ids, token, first_band, band_step):
+def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, token, first_band, band_step):
     """Pass 1: coverage (edge functions, fill rule) and the depth test, for bands
     first_band, first_band + band_step, ... of the framebuffer's rows."""
     height = depth.shape[0]
@@ -135,18 +137,18 @@ def rasterize_depth(kept, starts, lists, xy, z, bbox, depth, ids, token, first_b
         y_lo = band * band_rows
         y_hi = min(y_lo + band_rows, height) - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
-            t = lists[j]
+            t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:
                 continue
             px0, px1 = bbox[t, 0], bbox[t, 2]
-            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(xy, t, px0, py0)
+            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0)
             bias0 = top_left_bias(b0, -a0)  # an edge's dy is -a
             bias1 = top_left_bias(b1, -a1)
             bias2 = top_left_bias(b2, -a2)
             inv_area = 1.0 / (row0 + row1 + row2)
-            z0, z1, z2 = z[t, 0], z[t, 1], z[t, 2]
+            z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
             tag = base | t
             for py in range(py0, py1 + 1):
                 e0, e1, e2 = row0, row1, row2
@@ -168,8 +170,8 @@ def rasterize_depth(kept, starts, lists, xy, z, bbox, depth, ids, token, first_b
     return won
 
 
-def draw_triangles(kept, starts, lists, vid, xy, inv_w, bbox, varyings, u, tex, color, ids, token, first_band,
-                   band_step):
+def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, color, ids, token,
+                   first_band, band_step):
     n_var = varyings.shape[1]
     height = color.shape[0]
     mipmapped = tex.filter == FILTER_MIPMAP
@@ -186,17 +188,17 @@ def draw_triangles(kept, starts, lists, vid, xy, inv_w, bbox, varyings, u, tex, 
         frag = np.empty(n_var, dtype=np.float32)  # the interpolated varyings of one fragment
         count = 0
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
-            t = lists[j]
+            t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:
                 continue
             i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
             px0, px1 = bbox[t, 0], bbox[t, 2]
-            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(xy, t, px0, py0)
+            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0)
             inv_area = 1.0 / (row0 + row1 + row2)
             tag = base | t
-            iw0, iw1, iw2 = inv_w[t, 0], inv_w[t, 1], inv_w[t, 2]
+            iw0, iw1, iw2 = win_iw[i0], win_iw[i1], win_iw[i2]
             for py in range(py0, py1 + 1):
                 e0, e1 = row0, row1
                 for px in range(px0, px1 + 1):
