@@ -56,7 +56,7 @@ class Renderer:
                                         self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
             self.last_stats.append((d.name, stats))
         self.pipeline.resolve()  # shade every visible pixel once (see raster/pipeline.py)
-        return self.pipeline.framebuffer.to_image()
+        return self.pipeline.image()
 
 
 _warned = set()

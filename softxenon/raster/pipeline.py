@@ -8,7 +8,8 @@ Rasterization has two passes (see rasterize.py): visibility (coverage + depth te
 shading.  :meth:`Pipeline.draw` runs both for one draw at once, as glDrawElements would.
 A whole frame goes faster through :meth:`Pipeline.queue` for every draw, then
 :meth:`Pipeline.resolve`: every draw's visibility pass comes first, so each pixel is
-shaded once, by the draw that finally owns it.  The images are identical.
+shaded once, by the draw that finally owns it.  The images are identical.  Each thread
+takes its share of the row bands through all of it, so threads meet once per frame.
 
 :class:`Pipeline` owns a framebuffer and the work buffers the stages write into (one set
 per queued draw); they grow when a draw needs more room and are reused afterwards, so a
@@ -26,7 +27,8 @@ import numpy as np
 
 from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
-from softxenon.raster.framebuffer import Framebuffer
+from softxenon.raster.conventions import DEPTH_CLEAR
+from softxenon.raster.framebuffer import Framebuffer, clear_buffers, convert_to_image
 from softxenon.raster.rasterize import BANDS, bin_triangles, rasterize_depth
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
@@ -91,7 +93,20 @@ class Pipeline:
             self.framebuffer = Framebuffer(width, height)
 
     def clear(self, background=(0.0, 0.0, 0.0)):
-        self.framebuffer.clear(background)
+        """glClear of colour and depth, the rows shared out between the threads."""
+        fb = self.framebuffer
+        r, g, b = (float(c) for c in background)
+        self._by_rows(fb.height, lambda y0, y1: clear_buffers(fb.color[y0:y1], fb.depth[y0:y1], r, g, b,
+                                                              DEPTH_CLEAR))
+
+    def image(self) -> np.ndarray:
+        """The framebuffer as a top-down (H, W, 3) uint8 image (see framebuffer.to_image)."""
+        fb = self.framebuffer
+        out = np.empty((fb.height, fb.width, 3), dtype=np.uint8)
+        h = fb.height
+        # output rows [y0, y1) come from colour rows [h - y1, h - y0), flipped by the kernel
+        self._by_rows(h, lambda y0, y1: convert_to_image(fb.color[h - y1:h - y0], out[y0:y1]))
+        return out
 
     def draw(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
         """Draw indexed triangles with a shader program now (glDrawElements)."""
@@ -101,9 +116,8 @@ class Pipeline:
         return stats
 
     def queue(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
-        """Stages 1-3 and the visibility pass now; shading at :meth:`resolve`.  The
-        returned stats are complete after resolve().  Arrays passed in must stay
-        unchanged until then."""
+        """Stages 1-3 now; rasterization at :meth:`resolve`.  The returned stats are
+        complete after resolve().  Arrays passed in must stay unchanged until then."""
         linked = programs.link(program)
         if len(self._slots) <= len(self._queue):
             self._slots.append(Buffers())
@@ -114,21 +128,34 @@ class Pipeline:
         if n == 0 or t == 0:
             return g.stats
         self._geometry(g, buf, program.varyings, vertices, indices, cull)
-        fb = self.framebuffer
-        g.stats.depth_passed = self._banded(rasterize_depth, g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z,
-                                            g.bbox, fb.depth, fb.ids, g.token)
-        if g.stats.depth_passed:
+        if g.kept:
             self._queue.append(g)
         return g.stats
 
     def resolve(self):
-        """Shading pass of every queued draw: each pixel once, by the draw that owns it."""
-        fb = self.framebuffer
-        for g in self._queue:
-            g.stats.fragments = self._banded(g.linked.draw_triangles, g.kept, g.starts, g.lists, g.vid,
-                                             g.win_xy, g.win_iw, g.bbox, g.varyings, g.uniforms, g.texture,
-                                             fb.color, fb.ids, g.token)
-        self._queue.clear()
+        """Rasterize every queued draw: first the visibility pass of each, in order, then
+        the shading pass of each, so every pixel is shaded once, by the draw that owns it.
+        Each thread does both passes of every draw for its own row bands, so the threads
+        meet once per frame, not once per draw."""
+        queue, fb = self._queue, self.framebuffer
+        if not queue:
+            return
+
+        def bands(first, step):
+            won = [rasterize_depth(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z, g.bbox, fb.depth,
+                                   fb.ids, g.token, first, step) for g in queue]
+            shaded = [g.linked.draw_triangles(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_iw, g.bbox,
+                                              g.varyings, g.uniforms, g.texture, fb.color, fb.ids, g.token,
+                                              first, step) for g in queue]
+            return won, shaded
+
+        n = self.threads if sum(g.kept for g in queue) * 3 > self.threads else 1  # tiny: one thread
+        results = [bands(0, 1)] if n == 1 else [j.result() for j in
+                                                [self._pool.submit(bands, k, n) for k in range(n)]]
+        for i, g in enumerate(queue):
+            g.stats.depth_passed = sum(r[0][i] for r in results)
+            g.stats.fragments = sum(r[1][i] for r in results)
+        self._queue = []
 
     # --- the stages ------------------------------------------------------------------------
 
@@ -180,10 +207,11 @@ class Pipeline:
         for j in jobs:
             j.result()
 
-    def _banded(self, kernel, kept, *args):
-        """Run a raster kernel over the framebuffer's row bands, on every thread."""
-        n = self.threads if kept * 3 > self.threads else 1  # a few triangles: not worth a thread
-        if n == 1:
-            return kernel(kept, *args, 0, 1)
-        jobs = [self._pool.submit(kernel, kept, *args, k, n) for k in range(n)]
-        return sum(j.result() for j in jobs)
+    def _by_rows(self, height, job):
+        """Run job(y0, y1) over the framebuffer's rows, one slice per thread."""
+        if self.threads == 1 or height < 64:
+            job(0, height)
+            return
+        cuts = np.linspace(0, height, self.threads + 1).astype(np.int64)
+        for j in [self._pool.submit(job, int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]:
+            j.result()
