@@ -22,14 +22,26 @@ class Framebuffer:
         # tags only grow, so an old frame's tag never matches and this needs no clearing
         self.ids = np.zeros((self.height, self.width), dtype=np.int64)
 
-    def clear(self, background=(0.0, 0.0, 0.0)):
-        """glClearColor + glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT)."""
+    def clear(self, background=(0.0, 0.0, 0.0), by_rows=None):
+        """glClearColor + glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT).  ``by_rows``,
+        if given, runs job(y0, y1) over row slices (the pipeline's threads)."""
         r, g, b = (float(c) for c in background)
-        clear_buffers(self.color, self.depth, r, g, b, DEPTH_CLEAR)
+        (by_rows or _all_rows)(self.height, lambda y0, y1: clear_buffers(
+            self.color[y0:y1], self.depth[y0:y1], r, g, b, DEPTH_CLEAR))
 
-    def to_image(self, out: np.ndarray | None = None) -> np.ndarray:
+    def to_image(self, out: np.ndarray | None = None, by_rows=None) -> np.ndarray:
         """The colour buffer as a top-down (H, W, 3) uint8 image (NaN becomes 0)."""
-        return to_image(self.color, out)
+        if by_rows is None:
+            return to_image(self.color, out)
+        h = self.height
+        out = np.empty((h, self.width, 3), dtype=np.uint8) if out is None else out
+        # output rows [y0, y1) come from colour rows [h - y1, h - y0), flipped by the kernel
+        by_rows(h, lambda y0, y1: convert_to_image(self.color[h - y1:h - y0], out[y0:y1]))
+        return out
+
+
+def _all_rows(height, job):
+    job(0, height)
 
 
 def to_image(color: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

@@ -27,8 +27,7 @@ import numpy as np
 
 from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
-from softxenon.raster.conventions import DEPTH_CLEAR
-from softxenon.raster.framebuffer import Framebuffer, clear_buffers, convert_to_image
+from softxenon.raster.framebuffer import Framebuffer
 from softxenon.raster.rasterize import BANDS, bin_triangles, rasterize_depth
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
@@ -94,19 +93,11 @@ class Pipeline:
 
     def clear(self, background=(0.0, 0.0, 0.0)):
         """glClear of colour and depth, the rows shared out between the threads."""
-        fb = self.framebuffer
-        r, g, b = (float(c) for c in background)
-        self._by_rows(fb.height, lambda y0, y1: clear_buffers(fb.color[y0:y1], fb.depth[y0:y1], r, g, b,
-                                                              DEPTH_CLEAR))
+        self.framebuffer.clear(background, self._by_rows)
 
     def image(self) -> np.ndarray:
-        """The framebuffer as a top-down (H, W, 3) uint8 image (see framebuffer.to_image)."""
-        fb = self.framebuffer
-        out = np.empty((fb.height, fb.width, 3), dtype=np.uint8)
-        h = fb.height
-        # output rows [y0, y1) come from colour rows [h - y1, h - y0), flipped by the kernel
-        self._by_rows(h, lambda y0, y1: convert_to_image(fb.color[h - y1:h - y0], out[y0:y1]))
-        return out
+        """The framebuffer as a top-down (H, W, 3) uint8 image, converted on every thread."""
+        return self.framebuffer.to_image(by_rows=self._by_rows)
 
     def draw(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
         """Draw indexed triangles with a shader program now (glDrawElements)."""
