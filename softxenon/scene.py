@@ -138,10 +138,11 @@ class _Reader:
             self.fail(key, f"must be between {lo} and {hi}, not {v!r}")
         return float(v)
 
-    def vec(self, key, default, n=3, lo=-math.inf, hi=math.inf):
+    def vec(self, key, default, n=3, lo=-math.inf, hi=math.inf, uniform=False):
+        """A list of n finite numbers; with ``uniform``, one number stands for all n."""
         v = self.table.get(key, default)
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and n == 3 and key == "scale":
-            v = [v, v, v]
+        if uniform and isinstance(v, (int, float)) and not isinstance(v, bool):
+            v = [v] * n
         if not isinstance(v, (list, tuple)) or len(v) != n or not all(
             isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v
         ):
@@ -269,7 +270,7 @@ def load_scene(path) -> Scene:
             filter=o.string("filter", "mipmap", FILTERS),
             position=o.vec("position", (0.0, 0.0, 0.0)),
             rotation=o.vec("rotation", (0.0, 0.0, 0.0)),
-            scale=o.vec("scale", (1.0, 1.0, 1.0)),
+            scale=o.vec("scale", (1.0, 1.0, 1.0), uniform=True),
             material=_read_material(o.sub("material")) if o.has("material") else None,
         ))
     return scene
