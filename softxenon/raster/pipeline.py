@@ -188,21 +188,18 @@ class Pipeline:
 
     def _vertex_stage(self, linked, vertices, uniforms, clip, var):
         """Vertices are independent: big meshes are cut into one slice per thread."""
-        n = vertices.shape[0]
-        if self.threads == 1 or n < 4096:
-            linked.run_vertex_shader(vertices, uniforms, clip, var)
-            return
-        cuts = np.linspace(0, n, self.threads + 1).astype(np.int64)
-        jobs = [self._pool.submit(linked.run_vertex_shader, vertices[a:b], uniforms, clip[a:b], var[a:b])
-                for a, b in zip(cuts[:-1], cuts[1:])]
-        for j in jobs:
-            j.result()
+        self._split(vertices.shape[0], lambda a, b: linked.run_vertex_shader(
+            vertices[a:b], uniforms, clip[a:b], var[a:b]), smallest=4096)
 
     def _by_rows(self, height, job):
         """Run job(y0, y1) over the framebuffer's rows, one slice per thread."""
-        if self.threads == 1 or height < 64:
-            job(0, height)
+        self._split(height, job, smallest=64)
+
+    def _split(self, n, job, smallest):
+        """job(a, b) over [0, n) in one slice per thread; below ``smallest`` in one go."""
+        if self.threads == 1 or n < smallest:
+            job(0, n)
             return
-        cuts = np.linspace(0, height, self.threads + 1).astype(np.int64)
+        cuts = np.linspace(0, n, self.threads + 1).astype(np.int64)
         for j in [self._pool.submit(job, int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]:
             j.result()
