@@ -12,7 +12,8 @@ from softxenon import transforms
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.pipeline import Pipeline
 from softxenon.raster.setup import setup_triangles
-from softxenon.raster.texture import build_texture, level_of_detail, sample_linear, sample_nearest, texture
+from softxenon.raster.texture import (build_texture, level_of_detail, pack_texels, sample_linear, sample_nearest,
+                                      texture, unpack_texels)
 
 
 # --- vertex + setup -----------------------------------------------------------------------
@@ -282,7 +283,7 @@ def test_rendered_quad_minified_two_to_one_samples_mip_level_one():
     levels = [np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])]
     for level, colour in enumerate(levels):  # paint levels 0, 1, 2 flat green, red, blue
         o, n = t.offsets[level], t.widths[level] * t.heights[level]
-        t.texels[o:o + n] = colour * 255
+        t.texels[o:o + n] = pack_texels((colour * 255).astype(np.uint8)[None, :])[0]
     # an NDC quad of -0.5..0.5 on a 64x64 framebuffer is 32x32 pixels, uv 0..1 over it
     quad = vertex_array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]],
                         [[0, 0], [1, 0], [1, 1], [0, 1]])
@@ -290,6 +291,13 @@ def test_rendered_quad_minified_two_to_one_samples_mip_level_one():
     assert stats.fragments == 32 * 32
     drawn = p.framebuffer.color[16:48, 16:48]
     assert np.allclose(drawn, [1, 0, 0], atol=1e-4)  # all level 1
+
+
+def test_texels_pack_one_int32_each_and_unpack_to_the_same_bytes():
+    rgb = np.array([[0, 0, 0], [255, 255, 255], [1, 2, 3], [200, 100, 50]], np.uint8)
+    packed = pack_texels(rgb)
+    assert packed.dtype == np.int32 and packed.tolist() == [0, 0xFFFFFF, 1 | 2 << 8 | 3 << 16, 200 | 100 << 8 | 50 << 16]
+    assert (unpack_texels(packed) == rgb).all()
 
 
 def test_texture_of_non_finite_uv_is_black_not_a_crash():

@@ -3,9 +3,27 @@
 ``SOFTXENON_NO_JIT=1`` (or the CLI's ``--no-jit``) runs the whole pipeline as plain
 Python through numba's own NUMBA_DISABLE_JIT, so a student can step through any stage
 in a debugger; the images are the same.
+
+Two tools for the shading loop (rasterize.shade_batch), which LLVM turns into SIMD code
+(8 fragments per instruction) only when it may:
+
+* ``njit_noalias``: numba cannot tell LLVM that two array arguments never overlap, and
+  without that LLVM will not vectorise a loop that reads a texture at computed indices
+  while it writes its output.  This compiles a function with every pointer argument
+  marked ``noalias`` (numba's own internal flag, which its parallel loops use); the
+  caller guarantees it: the shading loop's buffers are its own.
+* ``shader_function``: the decorator for what a fragment shader calls (glsl, lighting,
+  texture): inlined into the loop by LLVM (numba's own inline="always" on a function
+  that takes arrays leaves reference counting in the loop, which blocks SIMD), and with
+  IEEE division (x / 0 is inf, as in GLSL): under numba's default error model every
+  division can raise, and a loop with an exit for the exception is never vectorised.
+* ``float_bits`` / ``bits_float``: a float64's bits as an int64 and back (C's memcpy
+  trick), for the exponent/mantissa split of log2 and exp2 (glsl.pow), which libm would
+  otherwise do with a call per value that no SIMD loop can hold.
 """
 
 import os
+import struct
 
 if os.environ.get("SOFTXENON_NO_JIT") == "1":
     os.environ["NUMBA_DISABLE_JIT"] = "1"
@@ -14,3 +32,54 @@ import numba  # noqa: E402
 
 njit = numba.njit
 JIT_ENABLED = not numba.config.DISABLE_JIT
+SHADER_OPTIONS = dict(forceinline=True, error_model="numpy")
+
+
+def shader_function(fn):
+    return njit(cache=True, **SHADER_OPTIONS)(fn)
+
+
+if JIT_ENABLED:
+    from numba.core import types
+    from numba.core.compiler import CompilerBase, DefaultPassBuilder
+    from numba.extending import intrinsic
+
+    class NoAliasCompiler(CompilerBase):
+        """numba's standard nopython pipeline, with array arguments marked noalias."""
+
+        def define_pipelines(self):
+            self.state.flags.noalias = True
+            return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
+
+    def njit_noalias(fn=None, **options):
+        wrap = njit(pipeline_class=NoAliasCompiler, **options)
+        return wrap if fn is None else wrap(fn)
+
+    @intrinsic
+    def float_bits(typingctx, x):
+        """The bits of a float64, as an int64."""
+        if x != types.float64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(types.int64))
+        return types.int64(types.float64), codegen
+
+    @intrinsic
+    def bits_float(typingctx, b):
+        """The float64 whose bits are the int64 ``b``."""
+        if b != types.int64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(types.float64))
+        return types.float64(types.int64), codegen
+else:  # plain Python: the same functions, without numba
+    def njit_noalias(fn=None, **options):
+        return njit(**options) if fn is None else njit(fn)
+
+    def float_bits(x):
+        return struct.unpack("<q", struct.pack("<d", float(x)))[0]
+
+    def bits_float(b):
+        return struct.unpack("<d", struct.pack("<q", int(b)))[0]

@@ -1,12 +1,12 @@
 """Linking a shader program (glLinkProgram, on the CPU).
 
-The two stages that call shaders, ``vertex.run_vertex_shader`` and
-``rasterize.draw_triangles``, are templates: they call the names ``vertex_shader`` and
-``fragment_shader``.  :func:`link` writes a small module that imports the program's two
-functions under those names and carries a copy of the two templates, and compiles it
-with numba's on-disk cache.  The shaders are compiled with the loops (no indirect
-call per fragment) and a second run of softxenon loads the machine code from disk
-instead of compiling again.
+The stages that call shaders, ``vertex.run_vertex_shader`` and ``rasterize.draw_triangles``
+(through ``rasterize.shade_batch``), are templates: they call the names ``vertex_shader``
+and ``fragment_shader``.  :func:`link` writes a small module that imports the program's
+two functions under those names, defines ``varyings_of`` for the program's number of
+varyings, carries a copy of the templates, and compiles it with numba's on-disk cache.
+The shaders are compiled with the loops (no indirect call per fragment) and a second
+run of softxenon loads the machine code from disk instead of compiling again.
 
 The module's file name holds a hash of the pipeline's and the shaders' source, so any
 edit to either makes a new module: numba's cache only looks at the one file's
@@ -69,20 +69,30 @@ def _pipeline_source() -> str:
 
 def module_source(program) -> str:
     (vmod, vname), (fmod, fname) = _ref(program.vertex), _ref(program.fragment)
-    templates = [inspect.getsource(vertex.run_vertex_shader), inspect.getsource(rasterize.draw_triangles)]
-    body = "\n\n".join("@njit(cache=True, nogil=True)\n" + t for t in templates)  # nogil: threads
+    # nogil: the pipeline runs them on several threads; shade_batch's buffers are its own,
+    # so it may promise LLVM that no two arrays overlap (jit.njit_noalias: SIMD)
+    templates = [("njit(cache=True, nogil=True)", vertex.run_vertex_shader),
+                 ("njit_noalias(cache=True, nogil=True, **SHADER_OPTIONS)", rasterize.shade_batch),
+                 ("njit(cache=True, nogil=True)", rasterize.draw_triangles)]
+    body = "\n\n".join(f"@{deco}\n" + inspect.getsource(t) for deco, t in templates)
+    columns = ", ".join(f"frag[{k}, i]" for k in range(program.varyings))
     return f'''"""Shader program {program.name!r}, linked by softxenon.raster.program: do not edit."""
 from softxenon.raster.vertex import *  # noqa: F401,F403  the stage modules' helpers
 from softxenon.raster.rasterize import *  # noqa: F401,F403
-from softxenon.raster.jit import njit
+from softxenon.raster.jit import SHADER_OPTIONS, njit, njit_noalias
 from {vmod} import {vname} as _vertex_source
 from {fmod} import {fname} as _fragment_source
 
-# plain functions are compiled here; ones already jitted are used as they are
-# compiled into the same machine code as the loops, where LLVM may inline them (forcing
-# numba-level inlining of the fragment shader measured slower: a bigger loop body)
+# compiled here, into the same machine code as the loops; the fragment shader inlined
+# by LLVM (forceinline) so shade_batch's loop can run it on 8 fragments at a time
 vertex_shader = njit(inline="always")(getattr(_vertex_source, "py_func", _vertex_source))
-fragment_shader = njit(getattr(_fragment_source, "py_func", _fragment_source))
+fragment_shader = njit(**SHADER_OPTIONS)(getattr(_fragment_source, "py_func", _fragment_source))
+
+
+@njit(cache=True, **SHADER_OPTIONS)
+def varyings_of(frag, i):
+    """Fragment i's {program.varyings} varyings, as the tuple the fragment shader reads."""
+    return ({columns},)
 
 
 {body}

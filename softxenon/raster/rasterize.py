@@ -51,6 +51,7 @@ from softxenon.raster.jit import njit
 BANDS = 64  # row bands, shared out between threads (pipeline.py)
 
 fragment_shader = None  # bound to the program's fragment shader by program.link()
+varyings_of = None      # bound by program.link(): (frag[0, i], ..., frag[V - 1, i])
 
 
 @njit(cache=True, inline="always")
@@ -170,6 +171,24 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
     return won
 
 
+BATCH = 256  # fragments gathered before the shader runs over them (rasterize -> shade_batch)
+
+
+def shade_batch(frag, duvs, n, u, tex, out):
+    """The fragment shader over n gathered fragments: fragment i's varyings are column i
+    of ``frag`` (one row per varying), its uv derivatives column i of ``duvs``.  Written
+    for SIMD: one straight loop from 0, columns read at unit stride, the results written
+    to a buffer of its own; compiled with njit_noalias, LLVM then runs it 8 fragments at
+    a time when the shader has no data-dependent branches (the built-in ones have none)."""
+    for i in range(n):
+        v = varyings_of(frag, i)  # a tuple of the program's varyings, made by program.link()
+        duv = (duvs[0, i], duvs[1, i], duvs[2, i], duvs[3, i])
+        r, g, b = fragment_shader(v, duv, u, tex)
+        out[0, i] = r
+        out[1, i] = g
+        out[2, i] = b
+
+
 def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, color, ids, token,
                    first_band, band_step):
     n_var = varyings.shape[1]
@@ -179,14 +198,20 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
     # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:
     # no write races, and the image is the same whatever the number of threads.
+    # The pixels a triangle won in pass 1 are interpolated here and queued in a batch;
+    # every BATCH of them, shade_batch runs the shader and the colours are written back.
     n_bands, band_rows = band_layout(height)
     base = token << 32
+    frag = np.empty((n_var, BATCH), dtype=np.float32)  # the queued fragments' varyings
+    duvs = np.zeros((4, BATCH), dtype=np.float64)      # and uv derivatives (mipmaps only)
+    at_y = np.empty(BATCH, dtype=np.int64)             # and pixels
+    at_x = np.empty(BATCH, dtype=np.int64)
+    out = np.empty((3, BATCH), dtype=np.float32)       # their colours
+    queued = 0
     shaded = 0
     for band in range(first_band, n_bands, band_step):
         y_lo = band * band_rows
         y_hi = min(y_lo + band_rows, height) - 1
-        frag = np.empty(n_var, dtype=np.float32)  # the interpolated varyings of one fragment
-        count = 0
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
@@ -214,8 +239,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                         q1 *= s
                         q2 *= s
                         for k in range(n_var):
-                            frag[k] = q0 * varyings[i0, k] + q1 * varyings[i1, k] + q2 * varyings[i2, k]
-                        duv = (0.0, 0.0, 0.0, 0.0)
+                            frag[k, queued] = q0 * varyings[i0, k] + q1 * varyings[i1, k] + q2 * varyings[i2, k]
                         if mipmapped:
                             # uv derivatives across the 2x2 quad this pixel belongs to, as a
                             # GPU takes them (the quad's other pixels need not be covered)
@@ -236,15 +260,32 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                             uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area,
                                                     1.0 - (ec0 + ec1) * inv_area,
                                                     iw0, iw1, iw2, varyings, i0, i1, i2)
-                            duv = (ub - ua, vb - va, uc - ua, vc - va)
-                        r, g, b = fragment_shader(frag, duv, u, tex)
-                        color[py, px, 0] = r
-                        color[py, px, 1] = g
-                        color[py, px, 2] = b
-                        count += 1
+                            duvs[0, queued] = ub - ua
+                            duvs[1, queued] = vb - va
+                            duvs[2, queued] = uc - ua
+                            duvs[3, queued] = vc - va
+                        at_y[queued] = py
+                        at_x[queued] = px
+                        queued += 1
+                        if queued == BATCH:
+                            shade_batch(frag, duvs, queued, u, tex, out)
+                            write_colours(out, at_y, at_x, queued, color)
+                            shaded += queued
+                            queued = 0
                     e0 += a0 * SUBPIXEL
                     e1 += a1 * SUBPIXEL
                 row0 += b0 * SUBPIXEL
                 row1 += b1 * SUBPIXEL
-        shaded += count
-    return shaded
+    shade_batch(frag, duvs, queued, u, tex, out)
+    write_colours(out, at_y, at_x, queued, color)
+    return shaded + queued
+
+
+@njit(cache=True, nogil=True)
+def write_colours(out, at_y, at_x, n, color):
+    """The shaded batch back into the framebuffer: fragment i to pixel (at_x[i], at_y[i])."""
+    for i in range(n):
+        y, x = at_y[i], at_x[i]
+        color[y, x, 0] = out[0, i]
+        color[y, x, 1] = out[1, i]
+        color[y, x, 2] = out[2, i]

@@ -1,10 +1,16 @@
 """Stage 5 (called from the fragment shader), texture sampling as OpenGL does it.
 
 A :class:`Texture` holds a mip chain built once per texture: every level's RGB texels as
-8-bit values, like an RGBA8 GL texture (read as k / 255), flattened into one (texels, 3)
-uint8 array, level L starting at row ``offsets[L]`` and measuring ``widths[L]`` x
-``heights[L]``.  Bytes, not floats: a quarter of the memory and of the cache traffic.
-Row 0 of level 0 is the image's bottom row, so uv (0, 0) is its bottom-left corner.
+8-bit values, like an RGBA8 GL texture (read as k / 255), packed into one int32 per
+texel (r | g << 8 | b << 16) in one flat array, level L starting at ``offsets[L]`` and
+measuring ``widths[L]`` x ``heights[L]``.  Bytes, not floats: a quarter of the memory
+and of the cache traffic; one int32 per texel, so that the SIMD shading loop fetches a
+texel for 8 fragments with one gather instruction.  Row 0 of level 0 is the image's
+bottom row, so uv (0, 0) is its bottom-left corner.
+
+The samplers are written without data-dependent branches (min/max and conditional
+expressions, which become selects): every fragment of a batch runs the same
+instructions, which is what lets LLVM shade 8 at a time (rasterize.shade_batch).
 
 Filters (``Texture.filter``), all with REPEAT wrapping on both axes:
     nearest  GL_NEAREST for both minification and magnification
@@ -23,7 +29,7 @@ from collections import namedtuple
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_CODES, FILTER_LINEAR, FILTER_NEAREST
-from softxenon.raster.jit import njit
+from softxenon.raster.jit import float_bits, njit, shader_function
 
 Texture = namedtuple("Texture", ["texels", "offsets", "widths", "heights", "filter"])
 INV_255 = 1.0 / 255.0  # an 8-bit texel k reads as k / 255
@@ -70,7 +76,7 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
         flat.append(lv.reshape(-1, 3))
         total += lv.shape[0] * lv.shape[1]
     return Texture(
-        texels=np.ascontiguousarray(np.concatenate(flat)),
+        texels=pack_texels(np.concatenate(flat)),
         offsets=np.array(offsets, dtype=np.int64),
         widths=np.array(widths, dtype=np.int64),
         heights=np.array(heights, dtype=np.int64),
@@ -78,18 +84,32 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
     )
 
 
+def pack_texels(rgb: np.ndarray) -> np.ndarray:
+    """(N, 3) uint8 -> (N,) int32 r | g << 8 | b << 16."""
+    rgb = rgb.astype(np.int32)
+    return np.ascontiguousarray(rgb[:, 0] | (rgb[:, 1] << 8) | (rgb[:, 2] << 16))
+
+
+def unpack_texels(packed: np.ndarray) -> np.ndarray:
+    """(N,) int32 -> (N, 3) uint8, the inverse of pack_texels."""
+    return np.stack([(packed >> s) & 255 for s in (0, 8, 16)], axis=-1).astype(np.uint8)
+
+
 # --- sampling (jitted, per fragment) -------------------------------------------------------
 # (np.floor, not math.floor: in numba math.floor returns an int64, which overflows for a
 # huge uv and then indexes out of bounds)
 
-@njit(cache=True, inline="always")
+# forceinline: LLVM inlines these into the shading loop (numba's own inline="always"
+# would too, but inlining a function that takes arrays at numba's level leaves
+# reference-count calls in the loop, and those keep LLVM from vectorising it)
+@shader_function
 def texel(tex, level, x, y):
     """Texel (x, y) of a level; x and y must already be wrapped into the level."""
-    i = tex.offsets[level] + y * tex.widths[level] + x
-    return tex.texels[i, 0] * INV_255, tex.texels[i, 1] * INV_255, tex.texels[i, 2] * INV_255
+    t = tex.texels[tex.offsets[level] + y * tex.widths[level] + x]
+    return (t & 255) * INV_255, ((t >> 8) & 255) * INV_255, ((t >> 16) & 255) * INV_255
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def sample_nearest(tex, level, u, v):
     # REPEAT first (fract), so that huge uv never overflow an integer
     w = tex.widths[level]
@@ -99,7 +119,7 @@ def sample_nearest(tex, level, u, v):
     return texel(tex, level, x, y)
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def sample_linear(tex, level, u, v):
     w = tex.widths[level]
     h = tex.heights[level]
@@ -112,12 +132,8 @@ def sample_linear(tex, level, u, v):
     # s is in [-0.5, w - 0.5), so the left texel is -1..w-1: wrap with a compare, not a %
     x0 = int(fs)
     y0 = int(ft)
-    if x0 < 0:
-        x0 += w
-    if y0 < 0:
-        y0 += h
-    x0 = min(x0, w - 1)
-    y0 = min(y0, h - 1)
+    x0 = min(x0 + w if x0 < 0 else x0, w - 1)
+    y0 = min(y0 + h if y0 < 0 else y0, h - 1)
     x1 = x0 + 1 if x0 + 1 < w else 0
     y1 = y0 + 1 if y0 + 1 < h else 0
     r00, g00, b00 = texel(tex, level, x0, y0)
@@ -133,47 +149,54 @@ def sample_linear(tex, level, u, v):
             w00 * b00 + w10 * b10 + w01 * b01 + w11 * b11)
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def level_of_detail(tex, duv):
     """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels.
 
     The log2 is the piecewise-linear one Mesa's llvmpipe uses (exponent + mantissa - 1,
-    at most 0.043 below the exact value; the GL spec allows approximations): with it the
-    mip blend matches the OpenGL reference to within a level (reference/README.md)."""
+    at most 0.043 below the exact value; the GL spec allows approximations), read off
+    the float's bits: with it the mip blend matches the OpenGL reference to within a
+    level (reference/README.md)."""
     w = tex.widths[0]
     h = tex.heights[0]
     dudx, dvdx, dudy, dvdy = duv
     rx2 = (dudx * w) ** 2 + (dvdx * h) ** 2
     ry2 = (dudy * w) ** 2 + (dvdy * h) ** 2
     rho2 = max(rx2, ry2)
-    if not rho2 > 0.0:  # zero, or NaN from a degenerate footprint
-        return -1.0
-    if math.isinf(rho2):
-        return 1e9  # the smallest mip level
-    m, e = math.frexp(rho2)  # rho2 = m * 2**e, m in [0.5, 1)
-    return 0.5 * ((e - 1) + (2.0 * m - 1.0))  # lambda = log2(sqrt(rho2)) = log2(rho2) / 2
+    bits = float_bits(rho2)  # rho2 = m * 2**e with m in [1, 2): e and m - 1 are its bits
+    e = (bits >> 52) - 1023
+    m1 = (bits & 0xFFFFFFFFFFFFF) * 2.220446049250313e-16  # the mantissa's fraction, / 2**52
+    lod = 0.5 * (e + m1)  # lambda = log2(sqrt(rho2)) = log2(rho2) / 2; inf -> 512: smallest level
+    return lod if rho2 > 0.0 else -1.0  # zero, or NaN from a degenerate footprint
 
 
-@njit(cache=True, inline="always")
+@shader_function
+def trilinear(tex, u, v, lod):
+    """GL_LINEAR_MIPMAP_LINEAR: levels floor(lod) and the next, blended by lod's fraction;
+    lod <= 0 (magnification) is GL_LINEAR on level 0, beyond the chain its last level.
+    Both samples are always taken (with a blend of 0 where one is enough): no branch."""
+    top = tex.offsets.shape[0] - 1
+    d = min(max(np.floor(lod), 0.0), float(top))
+    f = lod - d if 0.0 < lod and d < top else 0.0
+    d0 = int(d)
+    r0, g0, b0 = sample_linear(tex, d0, u, v)
+    r1, g1, b1 = sample_linear(tex, min(d0 + 1, top), u, v)
+    return r0 + f * (r1 - r0), g0 + f * (g1 - g0), b0 + f * (b1 - b0)
+
+
+@shader_function
 def texture(tex, uv, duv):
     """GLSL's texture(sampler, uv): ``duv`` = (du/dx, dv/dx, du/dy, dv/dy), the screen-space
-    derivatives of uv that a GPU takes from the 2x2 pixel quad; the rasterizer supplies them."""
+    derivatives of uv that a GPU takes from the 2x2 pixel quad; the rasterizer supplies them.
+    A uv that is not finite samples black."""
     u, v = uv
-    if not (math.isfinite(u) and math.isfinite(v)):
-        return 0.0, 0.0, 0.0
-    if tex.filter == FILTER_NEAREST:
-        return sample_nearest(tex, 0, u, v)
-    if tex.filter == FILTER_LINEAR:
-        return sample_linear(tex, 0, u, v)
-    lod = level_of_detail(tex, duv)
-    if lod <= 0.0:
-        return sample_linear(tex, 0, u, v)  # magnification: GL_LINEAR on the base level
-    top = tex.offsets.shape[0] - 1
-    d = np.floor(lod)
-    if d >= top:
-        return sample_linear(tex, top, u, v)
-    f = lod - d
-    d = int(d)
-    r0, g0, b0 = sample_linear(tex, d, u, v)
-    r1, g1, b1 = sample_linear(tex, d + 1, u, v)
-    return r0 + f * (r1 - r0), g0 + f * (g1 - g0), b0 + f * (b1 - b0)
+    finite = math.isfinite(u) and math.isfinite(v)
+    u = u if finite else 0.0
+    v = v if finite else 0.0
+    if tex.filter == FILTER_NEAREST:  # the same for the whole draw: no cost in the loop
+        r, g, b = sample_nearest(tex, 0, u, v)
+    elif tex.filter == FILTER_LINEAR:
+        r, g, b = sample_linear(tex, 0, u, v)
+    else:
+        r, g, b = trilinear(tex, u, v, level_of_detail(tex, duv))
+    return (r, g, b) if finite else (0.0, 0.0, 0.0)

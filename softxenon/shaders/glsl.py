@@ -9,11 +9,13 @@ be decorated with ``@njit`` too (``from softxenon.shaders.glsl import njit``).
 
 import math
 
-from softxenon.raster.jit import njit
+import numpy as np
+
+from softxenon.raster.jit import bits_float, float_bits, njit, shader_function
 from softxenon.raster.texture import texture  # noqa: F401  (re-exported: GLSL's texture())
 
 __all__ = ["njit", "texture", "vec3", "vec4", "add", "sub", "mul", "scale", "neg", "dot",
-           "length", "normalize", "reflect", "clamp", "mix", "mat4_mul", "mat3_mul",
+           "length", "normalize", "reflect", "clamp", "mix", "exp2", "log2", "pow", "mat4_mul", "mat3_mul",
            "position_of", "uv_of", "normal_of"]
 
 
@@ -85,6 +87,51 @@ def clamp(x, lo, hi):
 @njit(cache=True, inline="always")
 def mix(a, b, t):
     return (a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t)
+
+
+# exp2, log2 and pow as polynomials on the float's bits, not libm calls: the same
+# formulas on every fragment, so the shading loop stays SIMD (rasterize.shade_batch).
+# GLSL defines pow(x, y) as exp2(y * log2(x)) and lets it be approximate (llvmpipe uses
+# polynomials too); these are within 1e-9 of libm, far below an 8-bit step.
+_LOG2_TERMS = tuple(2.0 / (k * math.log(2.0)) for k in (1, 3, 5, 7, 9))  # 2 atanh(z) / ln 2
+_EXP2_TERMS = tuple(math.log(2.0) ** k / math.factorial(k) for k in range(12))  # e^(f ln 2)
+
+
+@shader_function
+def log2(x):
+    """log2(x) for x > 0 (GLSL leaves x <= 0 undefined; here it is -1022 or NaN-free)."""
+    x = max(x, 2.2250738585072014e-308)  # the smallest normal float64: no denormal bits
+    bits = float_bits(x)
+    e = (bits >> 52) - 1023
+    m = bits_float((bits & 0xFFFFFFFFFFFFF) | 0x3FF0000000000000)  # mantissa in [1, 2)
+    if m > 1.4142135623730951:  # keep m in [sqrt(1/2), sqrt(2)): a short series
+        m *= 0.5
+        e += 1
+    z = (m - 1.0) / (m + 1.0)  # log2(m) = 2 atanh(z) / ln 2, |z| <= 0.172
+    z2 = z * z
+    c1, c3, c5, c7, c9 = _LOG2_TERMS
+    return e + z * (c1 + z2 * (c3 + z2 * (c5 + z2 * (c7 + z2 * c9))))
+
+
+@shader_function
+def exp2(x):
+    """2 ** x: 2 ** floor(x) from the exponent bits, 2 ** fraction by its Taylor series."""
+    x = min(max(x, -1022.0), 1023.0)  # beyond these float64 under- or overflows anyway
+    n = np.floor(x)
+    f = x - n  # in [0, 1)
+    t = _EXP2_TERMS
+    p = t[0] + f * (t[1] + f * (t[2] + f * (t[3] + f * (t[4] + f * (t[5] + f * (
+        t[6] + f * (t[7] + f * (t[8] + f * (t[9] + f * (t[10] + f * t[11]))))))))))
+    return p * bits_float((np.int64(n) + 1023) << 52)
+
+
+@shader_function
+def pow(x, y):
+    """GLSL pow(x, y) = exp2(y * log2(x)), for x > 0; 0 for x == 0 and y > 0."""
+    r = exp2(y * log2(x))
+    if x <= 0.0:
+        r = 0.0 if y > 0.0 else 1.0
+    return r
 
 
 @njit(cache=True, inline="always")

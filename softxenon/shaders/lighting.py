@@ -8,29 +8,28 @@
 All in world space; L points from the surface to the point light, V to the camera.
 """
 
-from softxenon.shaders.glsl import add, dot, mul, neg, njit, normalize, reflect, scale, sub
+from softxenon.raster.jit import shader_function
+from softxenon.shaders.glsl import add, dot, mul, neg, normalize, pow, reflect, scale, sub
 
 
-@njit(cache=True)
+@shader_function
 def ambient_term(u):
     return mul(u.light_ambient, u.ambient)
 
 
-@njit(cache=True)
+@shader_function
 def diffuse_term(N, P, u):
     L = normalize(sub(u.light_position, P))
     return scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), 0.0))
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def phong_power(x, shininess):
-    """max(x, 0) ^ shininess, skipping the costly pow where the answer is 0."""
-    if x <= 0.0 and shininess > 0.0:
-        return 0.0
-    return max(x, 0.0) ** shininess
+    """max(x, 0) ^ shininess, GLSL's pow (glsl.pow: polynomials, so the loop stays SIMD)."""
+    return pow(max(x, 0.0), shininess)
 
 
-@njit(cache=True)
+@shader_function
 def specular_term(N, P, u):
     L = normalize(sub(u.light_position, P))
     V = normalize(sub(u.view_position, P))
@@ -38,7 +37,7 @@ def specular_term(N, P, u):
     return scale(mul(u.light_specular, u.specular), phong_power(dot(R, V), u.shininess))
 
 
-@njit(cache=True)
+@shader_function
 def illuminate(N, P, u):
     """ambient + diffuse + specular at world position P with unit normal N (the three
     terms above, with L computed once)."""
