@@ -73,7 +73,7 @@ def module_source(program) -> str:
     # so it may promise LLVM that no two arrays overlap (jit.njit_noalias: SIMD)
     templates = [("njit(cache=True, nogil=True)", vertex.run_vertex_shader),
                  ("njit_noalias(cache=True, nogil=True, **SHADER_OPTIONS)", rasterize.shade_batch),
-                 ("njit(cache=True, nogil=True)", rasterize.draw_triangles)]
+                 ("njit_noalias(cache=True, nogil=True)", rasterize.draw_triangles)]
     body = "\n\n".join(f"@{deco}\n" + inspect.getsource(t) for deco, t in templates)
     columns = ", ".join(f"frag[{k}, i]" for k in range(program.varyings))
     return f'''"""Shader program {program.name!r}, linked by softxenon.raster.program: do not edit."""

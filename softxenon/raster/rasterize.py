@@ -47,6 +47,7 @@ import numpy as np
 
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
 from softxenon.raster.jit import njit
+from softxenon.raster.texture import filter_of
 
 BANDS = 64  # row bands, shared out between threads (pipeline.py)
 
@@ -193,7 +194,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                    first_band, band_step):
     n_var = varyings.shape[1]
     height = color.shape[0]
-    mipmapped = tex.filter == FILTER_MIPMAP
+    mipmapped = filter_of(tex) == FILTER_MIPMAP  # a constant: compiled once per filter
     # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
     # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
     # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:

@@ -12,7 +12,7 @@ The samplers are written without data-dependent branches (min/max and conditiona
 expressions, which become selects): every fragment of a batch runs the same
 instructions, which is what lets LLVM shade 8 at a time (rasterize.shade_batch).
 
-Filters (``Texture.filter``), all with REPEAT wrapping on both axes:
+Filters (``filter_of(tex)``), all with REPEAT wrapping on both axes:
     nearest  GL_NEAREST for both minification and magnification
     linear   GL_LINEAR for both
     mipmap   GL_LINEAR_MIPMAP_LINEAR to minify, GL_LINEAR to magnify (trilinear)
@@ -80,8 +80,18 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
         offsets=np.array(offsets, dtype=np.int64),
         widths=np.array(widths, dtype=np.int64),
         heights=np.array(heights, dtype=np.int64),
-        filter=np.int64(FILTER_CODES[filter]),
+        filter=(0,) * FILTER_CODES[filter],
     )
+
+
+# The filter is stored as a tuple of that many zeros, so that it is part of the texture's
+# numba *type*: every kernel is compiled once per filter, and the sampler's choice of
+# filter is settled at compile time.  Were it a number, the SIMD shading loop would
+# carry all three filters and pick one per fragment (a nearest texture paid for trilinear).
+@njit(cache=True, inline="always")
+def filter_of(tex):
+    """FILTER_NEAREST, FILTER_LINEAR or FILTER_MIPMAP: a compile-time constant in numba."""
+    return len(tex.filter)
 
 
 def pack_texels(rgb: np.ndarray) -> np.ndarray:
@@ -193,9 +203,9 @@ def texture(tex, uv, duv):
     finite = math.isfinite(u) and math.isfinite(v)
     u = u if finite else 0.0
     v = v if finite else 0.0
-    if tex.filter == FILTER_NEAREST:  # the same for the whole draw: no cost in the loop
+    if filter_of(tex) == FILTER_NEAREST:  # settled when compiled (see filter_of)
         r, g, b = sample_nearest(tex, 0, u, v)
-    elif tex.filter == FILTER_LINEAR:
+    elif filter_of(tex) == FILTER_LINEAR:
         r, g, b = sample_linear(tex, 0, u, v)
     else:
         r, g, b = trilinear(tex, u, v, level_of_detail(tex, duv))
