@@ -46,7 +46,7 @@ depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.progr
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
-from softxenon.raster.jit import njit
+from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
 BANDS = 64  # row bands, shared out between threads (pipeline.py)
@@ -127,10 +127,11 @@ def bin_triangles(kept, bbox, height, starts, lists):
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit_noalias(cache=True, nogil=True, error_model="numpy")
 def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, token, first_band, band_step):
     """Pass 1: coverage (edge functions, fill rule) and the depth test, for bands
-    first_band, first_band + band_step, ... of the framebuffer's rows."""
+    first_band, first_band + band_step, ... of the framebuffer's rows.  The loop over a
+    row's pixels has no branch LLVM cannot turn into a mask: it runs 8 pixels at a time."""
     height = depth.shape[0]
     n_bands, band_rows = band_layout(height)
     base = token << 32
@@ -146,26 +147,31 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
                 continue
             px0, px1 = bbox[t, 0], bbox[t, 2]
             a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0)
+            inv_area = 1.0 / (row0 + row1 + row2)
             bias0 = top_left_bias(b0, -a0)  # an edge's dy is -a
             bias1 = top_left_bias(b1, -a1)
             bias2 = top_left_bias(b2, -a2)
-            inv_area = 1.0 / (row0 + row1 + row2)
+            row0 += bias0  # the fill rule folded in: inside when all three are >= 0
+            row1 += bias1
+            row2 += bias2
             z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
             tag = base | t
+            step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
             for py in range(py0, py1 + 1):
-                e0, e1, e2 = row0, row1, row2
-                for px in range(px0, px1 + 1):
-                    if e0 + bias0 >= 0 and e1 + bias1 >= 0 and e2 + bias2 >= 0:
-                        l0 = e0 * inv_area
-                        l1 = e1 * inv_area
+                drow = depth[py, px0:px1 + 1]  # views from px0: indexed from 0, the loop
+                irow = ids[py, px0:px1 + 1]    # has no negative-index case to check
+                for dx in range(px1 - px0 + 1):
+                    e0 = row0 + step0 * dx
+                    e1 = row1 + step1 * dx
+                    e2 = row2 + step2 * dx
+                    if (e0 | e1 | e2) >= 0:  # all three signs clear: inside
+                        l0 = (e0 - bias0) * inv_area
+                        l1 = (e1 - bias1) * inv_area
                         zf = np.float32(l0 * z0 + l1 * z1 + (1.0 - l0 - l1) * z2)
-                        if zf < depth[py, px]:  # GL_LESS
-                            depth[py, px] = zf
-                            ids[py, px] = tag
+                        if zf < drow[dx]:  # GL_LESS
+                            drow[dx] = zf
+                            irow[dx] = tag
                             won += 1
-                    e0 += a0 * SUBPIXEL
-                    e1 += a1 * SUBPIXEL
-                    e2 += a2 * SUBPIXEL
                 row0 += b0 * SUBPIXEL
                 row1 += b1 * SUBPIXEL
                 row2 += b2 * SUBPIXEL
