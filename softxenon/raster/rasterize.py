@@ -198,22 +198,24 @@ def shade_batch(frag, duvs, n, u, tex, out):
 
 def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, color, ids, token,
                    first_band, band_step):
-    n_var = varyings.shape[1]
-    height = color.shape[0]
+    height, width = color.shape[0], color.shape[1]
     mipmapped = filter_of(tex) == FILTER_MIPMAP  # a constant: compiled once per filter
     # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
     # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
     # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:
     # no write races, and the image is the same whatever the number of threads.
-    # The pixels a triangle won in pass 1 are interpolated here and queued in a batch;
-    # every BATCH of them, shade_batch runs the shader and the colours are written back.
+    # Each triangle: the pixels it won in pass 1 are listed (queue_pixels), interpolated
+    # (interpolate_fragments), and queued; every BATCH fragments, shade_batch runs the
+    # shader and write_colours puts the colours in the framebuffer.
     n_bands, band_rows = band_layout(height)
     base = token << 32
-    frag = np.empty((n_var, BATCH), dtype=np.float32)  # the queued fragments' varyings
-    duvs = np.zeros((4, BATCH), dtype=np.float64)      # and uv derivatives (mipmaps only)
-    at_y = np.empty(BATCH, dtype=np.int64)             # and pixels
-    at_x = np.empty(BATCH, dtype=np.int64)
-    out = np.empty((3, BATCH), dtype=np.float32)       # their colours
+    room = BATCH + width  # a row always fits after a flush
+    frag = np.empty((varyings.shape[1], room), dtype=np.float32)  # the queued fragments' varyings
+    duvs = np.zeros((4, room), dtype=np.float64)   # and uv derivatives (mipmaps only)
+    at_x = np.empty(room, dtype=np.int64)          # and pixels
+    at_y = np.empty(room, dtype=np.int64)
+    weights = np.empty((3, room), dtype=np.float64)  # perspective-correct barycentrics
+    out = np.empty((3, room), dtype=np.float32)    # the colours shade_batch returns
     queued = 0
     shaded = 0
     for band in range(first_band, n_bands, band_step):
@@ -225,67 +227,92 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:
                 continue
-            i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
             px0, px1 = bbox[t, 0], bbox[t, 2]
-            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0)
-            inv_area = 1.0 / (row0 + row1 + row2)
             tag = base | t
-            iw0, iw1, iw2 = win_iw[i0], win_iw[i1], win_iw[i2]
+            first = queued  # this triangle's fragments are at first..queued
             for py in range(py0, py1 + 1):
-                e0, e1 = row0, row1
-                for px in range(px0, px1 + 1):
-                    if ids[py, px] == tag:  # this triangle won the pixel in pass 1
-                        l0 = e0 * inv_area
-                        l1 = e1 * inv_area
-                        l2 = 1.0 - l0 - l1
-                        q0 = l0 * iw0
-                        q1 = l1 * iw1
-                        q2 = l2 * iw2
-                        s = 1.0 / (q0 + q1 + q2)
-                        q0 *= s
-                        q1 *= s
-                        q2 *= s
-                        for k in range(n_var):
-                            frag[k, queued] = q0 * varyings[i0, k] + q1 * varyings[i1, k] + q2 * varyings[i2, k]
-                        if mipmapped:
-                            # uv derivatives across the 2x2 quad this pixel belongs to, as a
-                            # GPU takes them (the quad's other pixels need not be covered)
-                            qx = (px & ~1) - px
-                            qy = (py & ~1) - py
-                            ea0 = e0 + (a0 * qx + b0 * qy) * SUBPIXEL
-                            ea1 = e1 + (a1 * qx + b1 * qy) * SUBPIXEL
-                            ua, va = perspective_uv(ea0 * inv_area, ea1 * inv_area,
-                                                    1.0 - (ea0 + ea1) * inv_area,
-                                                    iw0, iw1, iw2, varyings, i0, i1, i2)
-                            eb0 = ea0 + a0 * SUBPIXEL
-                            eb1 = ea1 + a1 * SUBPIXEL
-                            ub, vb = perspective_uv(eb0 * inv_area, eb1 * inv_area,
-                                                    1.0 - (eb0 + eb1) * inv_area,
-                                                    iw0, iw1, iw2, varyings, i0, i1, i2)
-                            ec0 = ea0 + b0 * SUBPIXEL
-                            ec1 = ea1 + b1 * SUBPIXEL
-                            uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area,
-                                                    1.0 - (ec0 + ec1) * inv_area,
-                                                    iw0, iw1, iw2, varyings, i0, i1, i2)
-                            duvs[0, queued] = ub - ua
-                            duvs[1, queued] = vb - va
-                            duvs[2, queued] = uc - ua
-                            duvs[3, queued] = vc - va
-                        at_y[queued] = py
-                        at_x[queued] = px
-                        queued += 1
-                        if queued == BATCH:
-                            shade_batch(frag, duvs, queued, u, tex, out)
-                            write_colours(out, at_y, at_x, queued, color)
-                            shaded += queued
-                            queued = 0
-                    e0 += a0 * SUBPIXEL
-                    e1 += a1 * SUBPIXEL
-                row0 += b0 * SUBPIXEL
-                row1 += b1 * SUBPIXEL
+                if queued + (px1 - px0 + 1) > room:  # full: shade what is queued
+                    interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
+                                          at_x, at_y, weights, frag, duvs, mipmapped)
+                    shade_batch(frag, duvs, queued, u, tex, out)
+                    write_colours(out, at_y, at_x, queued, color)
+                    shaded += queued
+                    queued = first = 0
+                queued = queue_pixels(ids[py, px0:px1 + 1], tag, px0, py, at_x, at_y, queued)
+            interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
+                                  at_x, at_y, weights, frag, duvs, mipmapped)
+            if queued >= BATCH:
+                shade_batch(frag, duvs, queued, u, tex, out)
+                write_colours(out, at_y, at_x, queued, color)
+                shaded += queued
+                queued = 0
     shade_batch(frag, duvs, queued, u, tex, out)
     write_colours(out, at_y, at_x, queued, color)
     return shaded + queued
+
+
+@njit(cache=True, forceinline=True)
+def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
+    """Append the pixels of one row (from column px0) whose tag is ``tag`` to the queue;
+    without a branch (every pixel is written, the count moves on for the ones that match)."""
+    for dx in range(ids_row.shape[0]):
+        at_x[queued] = px0 + dx
+        at_y[queued] = py
+        queued += ids_row[dx] == tag
+    return queued
+
+
+@njit_noalias(cache=True, forceinline=True, error_model="numpy")
+def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at_x, at_y, weights, frag,
+                          duvs, mipmapped):
+    """Varyings (and uv derivatives, for a mipmapped texture) of queued fragments lo..hi,
+    all of triangle t: loops over the fragments with no branch, which LLVM runs 4-8 at a
+    time.  (px0, py0) is the pixel the edge functions are taken at.  noalias: its arrays
+    never overlap; the loop counters are unsigned, so no index can be negative."""
+    lo, hi = np.uint64(lo), np.uint64(hi)
+    i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
+    a0, b0, a1, b1, a2, b2, e00, e10, e20 = edge_functions(win_xy, vid, t, px0, py0)
+    inv_area = 1.0 / (e00 + e10 + e20)
+    iw0, iw1, iw2 = win_iw[i0], win_iw[i1], win_iw[i2]
+    for i in range(lo, hi):
+        dx, dy = at_x[i] - px0, at_y[i] - py0
+        l0 = (e00 + (a0 * dx + b0 * dy) * SUBPIXEL) * inv_area  # exact in int64, then scaled
+        l1 = (e10 + (a1 * dx + b1 * dy) * SUBPIXEL) * inv_area
+        l2 = 1.0 - l0 - l1
+        q0 = l0 * iw0  # perspective correction: weights by 1/w, renormalised
+        q1 = l1 * iw1
+        q2 = l2 * iw2
+        s = 1.0 / (q0 + q1 + q2)
+        weights[0, i] = q0 * s
+        weights[1, i] = q1 * s
+        weights[2, i] = q2 * s
+    for k in range(np.uint64(varyings.shape[1])):
+        v0, v1, v2 = varyings[i0, k], varyings[i1, k], varyings[i2, k]
+        for i in range(lo, hi):
+            frag[k, i] = weights[0, i] * v0 + weights[1, i] * v1 + weights[2, i] * v2
+    if mipmapped:
+        # uv derivatives across the 2x2 quad each pixel belongs to, as a GPU takes them
+        # (the quad's other pixels need not be covered)
+        for i in range(lo, hi):
+            px, py = at_x[i], at_y[i]
+            qx = (px & ~1) - px0  # the quad's bottom-left pixel, from (px0, py0)
+            qy = (py & ~1) - py0
+            ea0 = e00 + (a0 * qx + b0 * qy) * SUBPIXEL
+            ea1 = e10 + (a1 * qx + b1 * qy) * SUBPIXEL
+            ua, va = perspective_uv(ea0 * inv_area, ea1 * inv_area, 1.0 - (ea0 + ea1) * inv_area,
+                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+            eb0 = ea0 + a0 * SUBPIXEL
+            eb1 = ea1 + a1 * SUBPIXEL
+            ub, vb = perspective_uv(eb0 * inv_area, eb1 * inv_area, 1.0 - (eb0 + eb1) * inv_area,
+                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+            ec0 = ea0 + b0 * SUBPIXEL
+            ec1 = ea1 + b1 * SUBPIXEL
+            uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area, 1.0 - (ec0 + ec1) * inv_area,
+                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+            duvs[0, i] = ub - ua
+            duvs[1, i] = vb - va
+            duvs[2, i] = uc - ua
+            duvs[3, i] = vc - va
 
 
 @njit(cache=True, nogil=True)
