@@ -67,7 +67,7 @@ def is_finite_vertex(clip, i):
             and math.isfinite(clip[i, 2]) and math.isfinite(clip[i, 3]))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clip_triangles(indices, n_vertices, clip, varyings, tris):
     n_tris = 0
     n_verts = n_vertices

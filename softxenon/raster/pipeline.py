@@ -8,13 +8,15 @@ Rasterization has two passes (see rasterize.py): visibility (coverage + depth te
 shading.  :meth:`Pipeline.draw` runs both for one draw at once, as glDrawElements would.
 A whole frame goes faster through :meth:`Pipeline.queue` for every draw, then
 :meth:`Pipeline.resolve`: every draw's visibility pass comes first, so each pixel is
-shaded once, by the draw that finally owns it.  The images are identical.  Each thread
-takes its share of the row bands through all of it, so threads meet once per frame.
+shaded once, by the draw that finally owns it.  The images are identical.  At resolve
+the draws' stages 1-3 are shared out between the threads, then each thread takes its
+share of the row bands through both raster passes of every draw: the threads meet twice
+per frame.
 
 :class:`Pipeline` owns a framebuffer and the work buffers the stages write into (one set
 per queued draw); they grow when a draw needs more room and are reused afterwards, so a
-steady frame loop allocates almost nothing.  The raster kernels release the GIL, so the
-rows of the framebuffer are shared out between threads, one per core.
+steady frame loop allocates almost nothing.  The stage kernels release the GIL, so the
+draws and then the rows of the framebuffer are shared out between threads, one per core.
 """
 
 from __future__ import annotations
@@ -61,12 +63,13 @@ class Buffers:
 
 @dataclass
 class _Geometry:
-    """One draw after stages 1-3, waiting for rasterization."""
+    """One queued draw: its inputs, then what stages 1-3 made of them, for rasterization."""
     linked: object
     uniforms: object
     texture: object
     token: int
     stats: DrawStats
+    inputs: tuple = ()         # what queue() was given, for the stages at resolve()
     kept: int = 0
     vid: np.ndarray = None     # per triangle (setup)
     bbox: np.ndarray = None
@@ -107,7 +110,7 @@ class Pipeline:
         return stats
 
     def queue(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
-        """Stages 1-3 now; rasterization at :meth:`resolve`.  The returned stats are
+        """A draw for :meth:`resolve`, which runs all its stages.  The returned stats are
         complete after resolve().  Arrays passed in must stay unchanged until then."""
         linked = programs.link(program)
         if len(self._slots) <= len(self._queue):
@@ -118,17 +121,19 @@ class Pipeline:
         g = _Geometry(linked, uniforms, texture, self._token, DrawStats(vertices=n, triangles_in=t))
         if n == 0 or t == 0:
             return g.stats
-        self._geometry(g, buf, program.varyings, vertices, indices, cull)
-        if g.kept:
-            self._queue.append(g)
+        g.inputs = (buf, program.varyings, vertices, indices, cull)
+        self._queue.append(g)
         return g.stats
 
     def resolve(self):
-        """Rasterize every queued draw: first the visibility pass of each, in order, then
-        the shading pass of each, so every pixel is shaded once, by the draw that owns it.
-        Each thread does both passes of every draw for its own row bands, so the threads
-        meet once per frame, not once per draw."""
-        queue, fb = self._queue, self.framebuffer
+        """Run every queued draw: stages 1-3 of each (the draws shared out between the
+        threads), then the visibility pass of each, in order, then the shading pass of
+        each, so every pixel is shaded once, by the draw that owns it.  Each thread does
+        both raster passes of every draw for its own row bands, so the threads meet twice
+        per frame, not once per draw."""
+        queue, self._queue, fb = self._queue, [], self.framebuffer
+        self._geometry_of(queue)
+        queue = [g for g in queue if g.kept]
         if not queue:
             return
 
@@ -146,16 +151,36 @@ class Pipeline:
         for i, g in enumerate(queue):
             g.stats.depth_passed = sum(r[0][i] for r in results)
             g.stats.fragments = sum(r[1][i] for r in results)
-        self._queue = []
 
     # --- the stages ------------------------------------------------------------------------
 
-    def _geometry(self, g, buf, nv, vertices, indices, cull):
+    def _geometry_of(self, queue):
+        """Stages 1-3 of the queued draws.  Draws are independent (each has its own work
+        buffers) and the stage kernels release the GIL, so with several draws each thread
+        takes a share, balanced by size; one draw alone cuts its vertices between threads."""
+        if self.threads == 1 or len(queue) < 2:
+            for g in queue:
+                self._geometry(g, *g.inputs)
+            return
+        shares = [[] for _ in range(self.threads)]
+        load = [0] * self.threads
+        for g in sorted(queue, key=lambda g: -(g.inputs[2].shape[0] + g.inputs[3].shape[0])):
+            k = load.index(min(load))  # the least loaded thread takes the next biggest draw
+            shares[k].append(g)
+            load[k] += g.inputs[2].shape[0] + g.inputs[3].shape[0]
+
+        def run(share):
+            for g in share:
+                self._geometry(g, *g.inputs, split=False)  # no nested jobs on the pool
+        for j in [self._pool.submit(run, share) for share in shares]:
+            j.result()
+
+    def _geometry(self, g, buf, nv, vertices, indices, cull, split=True):
         n, t = vertices.shape[0], indices.shape[0] // 3
         # 1. vertex: clip positions and varyings of every unique vertex (room for clipping)
         clip = buf.get("clip", n + 64, (4,), np.float64)
         var = buf.get(f"varyings{nv}", n + 64, (nv,), np.float32)
-        self._vertex_stage(g.linked, vertices, g.uniforms, clip, var)
+        self._vertex_stage(g.linked, vertices, g.uniforms, clip, var, split)
         # 2. clip: assemble triangles, clip them; grow the buffers and retry if too small
         tris = buf.get("tris", t + 64, (3,), np.int32)
         while True:
@@ -186,10 +211,11 @@ class Pipeline:
             g.lists = buf.get("lists", needed, (), np.int32)
             bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
 
-    def _vertex_stage(self, linked, vertices, uniforms, clip, var):
+    def _vertex_stage(self, linked, vertices, uniforms, clip, var, split=True):
         """Vertices are independent: big meshes are cut into one slice per thread."""
-        self._split(vertices.shape[0], lambda a, b: linked.run_vertex_shader(
-            vertices[a:b], uniforms, clip[a:b], var[a:b]), smallest=4096)
+        n = vertices.shape[0]
+        self._split(n, lambda a, b: linked.run_vertex_shader(
+            vertices[a:b], uniforms, clip[a:b], var[a:b]), smallest=4096 if split else n + 1)
 
     def _by_rows(self, height, job):
         """Run job(y0, y1) over the framebuffer's rows, one slice per thread."""

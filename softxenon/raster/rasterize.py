@@ -102,7 +102,7 @@ def band_layout(height):
     return n_bands, (height + n_bands - 1) // n_bands
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def bin_triangles(kept, bbox, height, starts, lists):
     """Sort triangles into the row bands their boxes touch, keeping submission order (a
     counting sort): band b's triangles are lists[starts[b]:starts[b + 1]], so a band's

@@ -46,7 +46,7 @@ def viewport_transform(clip, n, width, height, win_xy, win_z, win_iw):
         win_iw[i] = iw
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def setup_triangles(tris, n_tris, clip, width, height, cull, win_xy, win_z, win_iw, vid, bbox):
     n_used = 0
     for t in range(n_tris):
