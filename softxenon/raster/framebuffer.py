@@ -10,7 +10,7 @@ buffer: clamp to [0, 1], then round(x * 255).
 import numpy as np
 
 from softxenon.raster.conventions import DEPTH_CLEAR
-from softxenon.raster.jit import njit
+from softxenon.raster.jit import njit_noalias
 
 
 class Framebuffer:
@@ -51,27 +51,28 @@ def to_image(color: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     return out
 
 
-@njit(cache=True, nogil=True)
+# noalias (the arrays never overlap) and no branches: both loops run 8 values at a time
+@njit_noalias(cache=True, nogil=True)
 def clear_buffers(color, depth, r, g, b, d):
     for y in range(color.shape[0]):
+        row = color[y].reshape(-1)  # r g b r g b ...: rows indexed from 0
         for x in range(color.shape[1]):
-            color[y, x, 0] = r
-            color[y, x, 1] = g
-            color[y, x, 2] = b
-            depth[y, x] = d
+            row[3 * x] = r
+            row[3 * x + 1] = g
+            row[3 * x + 2] = b
+        drow = depth[y]
+        for x in range(depth.shape[1]):
+            drow[x] = d
 
 
-@njit(cache=True, nogil=True)
+@njit_noalias(cache=True, nogil=True)
 def convert_to_image(color, out):
     """Bottom-up float colour -> top-down uint8: clamp to [0, 1], round(x * 255); NaN -> 0."""
     h = color.shape[0]
     for y in range(h):
-        row = h - 1 - y
-        for x in range(color.shape[1]):
-            for c in range(3):
-                v = color[row, x, c]  # float32 throughout, as GL rounds: 0.3 -> 76, not 77
-                if not v > 0.0:  # also NaN
-                    v = np.float32(0.0)
-                elif v > 1.0:
-                    v = np.float32(1.0)
-                out[y, x, c] = np.uint8(np.rint(v * np.float32(255.0)))
+        src = color[h - 1 - y].reshape(-1)  # one row as 3 * width floats, indexed from 0
+        dst = out[y].reshape(-1)
+        for i in range(src.shape[0]):
+            v = src[i]  # float32 throughout, as GL rounds: 0.3 -> 76, not 77
+            v = min(v, np.float32(1.0)) if v > 0.0 else np.float32(0.0)  # NaN -> 0 too
+            dst[i] = np.uint8(np.rint(v * np.float32(255.0)))
