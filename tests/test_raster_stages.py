@@ -313,3 +313,29 @@ def test_the_rasterizer_applies_the_documented_fill_rule():
     for dx in (-3, -1, 0, 1, 3):
         for dy in (-3, -1, 0, 1, 3):
             assert (top_left_bias(dx, dy) == 0) == is_top_left(dx, dy), (dx, dy)
+
+
+# --- row spans (rasterize.row_span) ---------------------------------------------------------
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(-2**40, 2**40), min_size=3, max_size=3),
+       st.lists(st.integers(-2**20, 2**20), min_size=3, max_size=3),
+       st.integers(1, 300))
+def test_row_span_keeps_every_pixel_inside_all_three_edges(es, steps, n):
+    """The trimmed row must hold every column where all three edge functions are >= 0
+    (the loop still tests each pixel, so a wider span is only slower, a narrower one a hole)."""
+    from softxenon.raster.rasterize import row_span
+    lo, hi = row_span(es[0], es[1], es[2], steps[0], steps[1], steps[2], n)
+    assert 0 <= lo <= hi <= n
+    dx = np.arange(n, dtype=np.int64)
+    inside = np.all([e + s * dx >= 0 for e, s in zip(es, steps)], axis=0)
+    assert not inside[:lo].any() and not inside[hi:].any()
+
+
+def test_row_span_trims_a_wide_row_to_the_triangle():
+    from softxenon.raster.rasterize import SPAN_MIN, row_span
+    n = max(SPAN_MIN, 100)
+    # inside for 10 <= dx <= 20: e0 = dx - 10 >= 0, e1 = 20 - dx >= 0, e2 always
+    lo, hi = row_span(-10, 20, 5, 1, -1, 0, n)
+    assert lo <= 10 and hi >= 21 and hi - lo <= 11 + 4  # one column of slack each side, per edge
+    assert row_span(-10, 20, -1, 1, -1, 0, n)[0] == row_span(-10, 20, -1, 1, -1, 0, n)[1]  # e2 < 0: empty

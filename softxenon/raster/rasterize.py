@@ -50,6 +50,7 @@ from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
 BANDS = 64  # row bands, shared out between threads (pipeline.py)
+SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row_span)
 
 fragment_shader = None  # bound to the program's fragment shader by program.link()
 varyings_of = None      # bound by program.link(): (frag[0, i], ..., frag[V - 1, i])
@@ -93,6 +94,33 @@ def edge_functions(win_xy, vid, t, px, py):
     cy = py * SUBPIXEL + HALF_PIXEL
     return (a0, b0, a1, b1, a2, b2,
             a0 * (cx - x1) + b0 * (cy - y1), a1 * (cx - x2) + b1 * (cy - y2), a2 * (cx - x0) + b2 * (cy - y0))
+
+
+@njit(cache=True, inline="always")
+def edge_span(e, step, lo, hi):
+    """Narrow [lo, hi) to the columns dx where the edge function e + step * dx can be
+    >= 0 (one column of slack each side, so float rounding never cuts a pixel off)."""
+    if step > 0:
+        lo = max(lo, int(max(np.floor(-e / step), -1.0)) - 1)
+    elif step < 0:
+        hi = min(hi, int(min(np.floor(e / -step), float(hi))) + 2)
+    elif e < 0:
+        hi = lo  # parallel to the row and outside: nothing
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def row_span(e0, e1, e2, step0, step1, step2, n):
+    """The part [lo, hi) of a row of n pixels where all three edge functions (stepping
+    by step_k per pixel) can be >= 0: long rows of big triangles skip the pixels outside.
+    Short rows are taken whole (the divisions would cost more than they save)."""
+    if n < SPAN_MIN:
+        return 0, n
+    lo, hi = edge_span(e0, step0, 0, n)
+    lo, hi = edge_span(e1, step1, lo, hi)
+    lo, hi = edge_span(e2, step2, lo, hi)
+    hi = max(hi, 0)
+    return min(max(lo, 0), hi), hi  # 0 <= lo <= hi <= n, empty when outside
 
 
 @njit(cache=True, inline="always")
@@ -158,12 +186,13 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
             tag = base | t
             step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
             for py in range(py0, py1 + 1):
-                drow = depth[py, px0:px1 + 1]  # views from px0: indexed from 0, the loop
-                irow = ids[py, px0:px1 + 1]    # has no negative-index case to check
-                for dx in range(px1 - px0 + 1):
-                    e0 = row0 + step0 * dx
-                    e1 = row1 + step1 * dx
-                    e2 = row2 + step2 * dx
+                lo, hi = row_span(row0, row1, row2, step0, step1, step2, px1 - px0 + 1)
+                drow = depth[py, px0 + lo:px0 + hi]  # views from the span's start: indexed
+                irow = ids[py, px0 + lo:px0 + hi]    # from 0, no negative-index case to check
+                for dx in range(hi - lo):
+                    e0 = row0 + step0 * (lo + dx)
+                    e1 = row1 + step1 * (lo + dx)
+                    e2 = row2 + step2 * (lo + dx)
                     if (e0 | e1 | e2) >= 0:  # all three signs clear: inside
                         l0 = (e0 - bias0) * inv_area
                         l1 = (e1 - bias1) * inv_area
@@ -230,7 +259,19 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
             px0, px1 = bbox[t, 0], bbox[t, 2]
             tag = base | t
             first = queued  # this triangle's fragments are at first..queued
+            n = px1 - px0 + 1
+            wide = n >= SPAN_MIN  # only then trim the rows to the triangle (row_span)
+            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0) if wide \
+                else (0, 0, 0, 0, 0, 0, 0, 0, 0)
+            row0 += top_left_bias(b0, -a0)  # as in pass 1: inside when all three are >= 0
+            row1 += top_left_bias(b1, -a1)
+            row2 += top_left_bias(b2, -a2)
             for py in range(py0, py1 + 1):
+                lo, hi = row_span(row0, row1, row2, a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL, n) if wide \
+                    else (0, n)
+                row0 += b0 * SUBPIXEL
+                row1 += b1 * SUBPIXEL
+                row2 += b2 * SUBPIXEL
                 if queued + (px1 - px0 + 1) > room:  # full: shade what is queued
                     interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                           at_x, at_y, weights, frag, duvs, mipmapped)
@@ -238,7 +279,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                     write_colours(out, at_y, at_x, queued, color)
                     shaded += queued
                     queued = first = 0
-                queued = queue_pixels(ids[py, px0:px1 + 1], tag, px0, py, at_x, at_y, queued)
+                queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, at_x, at_y, queued)
             interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                   at_x, at_y, weights, frag, duvs, mipmapped)
             if queued >= BATCH:
