@@ -30,7 +30,7 @@ import numpy as np
 from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.framebuffer import Framebuffer
-from softxenon.raster.rasterize import BANDS, bin_triangles, rasterize_depth
+from softxenon.raster.rasterize import BANDS, bin_triangles, mark_owners, rasterize_depth
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
 
@@ -137,15 +137,27 @@ class Pipeline:
         if not queue:
             return
 
+        # which triangles own a pixel after pass 1: the shading pass skips the others (the
+        # hidden ones: the back of a closed mesh, what is covered), one array per thread,
+        # triangle t of the draw with token k at owned[thread, offsets[k - token0] + t]
+        n = self.threads if sum(g.kept for g in queue) * 3 > self.threads else 1  # tiny: one thread
+        token0 = queue[0].token
+        offsets = np.zeros(queue[-1].token - token0 + 2, dtype=np.int64)
+        for g in queue:
+            offsets[g.token - token0 + 1] = g.kept
+        offsets = np.cumsum(offsets)
+        owned = np.zeros((n, offsets[-1]), dtype=np.uint8)
+
         def bands(first, step):
             won = [rasterize_depth(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z, g.bbox, fb.depth,
                                    fb.ids, g.token, first, step) for g in queue]
+            mark_owners(fb.ids, token0, offsets, owned[first], first, step)
             shaded = [g.linked.draw_triangles(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_iw, g.bbox,
                                               g.varyings, g.uniforms, g.texture, fb.color, fb.ids, g.token,
+                                              owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
                                               first, step) for g in queue]
             return won, shaded
 
-        n = self.threads if sum(g.kept for g in queue) * 3 > self.threads else 1  # tiny: one thread
         results = [bands(0, 1)] if n == 1 else [j.result() for j in
                                                 [self._pool.submit(bands, k, n) for k in range(n)]]
         for i, g in enumerate(queue):

@@ -119,7 +119,7 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
     lo, hi = edge_span(e0, step0, 0, n)
     lo, hi = edge_span(e1, step1, lo, hi)
     lo, hi = edge_span(e2, step2, lo, hi)
-    hi = max(hi, 0)
+    hi = min(max(hi, 0), n)
     return min(max(lo, 0), hi), hi  # 0 <= lo <= hi <= n, empty when outside
 
 
@@ -207,6 +207,27 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
     return won
 
 
+@njit(cache=True, nogil=True)
+def mark_owners(ids, token0, offsets, owned, first_band, band_step):
+    """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
+    draw with token k that owns a pixel in bands first_band, first_band + band_step, ...
+    (tags of older frames have smaller tokens and are ignored)."""
+    height = ids.shape[0]
+    n_bands, band_rows = band_layout(height)
+    n_tokens = offsets.shape[0] - 1
+    for band in range(first_band, n_bands, band_step):
+        for y in range(band * band_rows, min(band * band_rows + band_rows, height)):
+            last = -1
+            for x in range(ids.shape[1]):
+                tag = ids[y, x]
+                if tag == last:  # runs of one triangle's pixels: marked once
+                    continue
+                last = tag
+                k = (tag >> 32) - token0
+                if 0 <= k < n_tokens:
+                    owned[offsets[k] + (tag & 0xFFFFFFFF)] = 1
+
+
 BATCH = 256  # fragments gathered before the shader runs over them (rasterize -> shade_batch)
 
 
@@ -226,7 +247,7 @@ def shade_batch(frag, duvs, n, u, tex, out):
 
 
 def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, color, ids, token,
-                   first_band, band_step):
+                   owned, first_band, band_step):
     height, width = color.shape[0], color.shape[1]
     mipmapped = filter_of(tex) == FILTER_MIPMAP  # a constant: compiled once per filter
     # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
@@ -254,7 +275,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
             t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_hi)
-            if py0 > py1:
+            if py0 > py1 or not owned[t]:  # owned: it won a pixel of these bands (mark_owners)
                 continue
             px0, px1 = bbox[t, 0], bbox[t, 2]
             tag = base | t
