@@ -53,6 +53,19 @@ def _vec3(v):
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
+_normal_matrices = {}  # model matrix bytes -> its normal matrix: a frame's draws repeat them
+
+
+def _normal_matrix(model):
+    key = model.tobytes()
+    m = _normal_matrices.get(key)
+    if m is None:
+        if len(_normal_matrices) > 4096:  # a long animation: start over
+            _normal_matrices.clear()
+        m = _normal_matrices[key] = np.ascontiguousarray(transforms.normal_matrix(model))
+    return m  # shared by every draw with this model: read it, do not write it
+
+
 def make_uniforms(model, view, projection, camera_position, light, material, colour=(1.0, 1.0, 1.0)):
     """Uniforms for one draw.  ``light`` has position/ambient/diffuse/specular, ``material``
     ambient/diffuse/specular/shininess (softxenon.scene.Light and MaterialParams)."""
@@ -60,7 +73,7 @@ def make_uniforms(model, view, projection, camera_position, light, material, col
     return Uniforms(
         model=model,
         mvp=np.ascontiguousarray(projection @ view @ model),
-        normal_matrix=np.ascontiguousarray(transforms.normal_matrix(model)),
+        normal_matrix=_normal_matrix(model),
         view_position=_vec3(camera_position),
         light_position=_vec3(light.position),
         light_ambient=_vec3(light.ambient),
