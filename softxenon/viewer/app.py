@@ -175,6 +175,7 @@ def _loop(args, scene, state, window, hook) -> int:
     last_key = last_text = last_dumped = None
     last_render_end = None
     frames = 0
+    fps, fps_at = None, 0.0
     previous = time.perf_counter()
     while True:
         window.poll()
@@ -208,7 +209,9 @@ def _loop(args, scene, state, window, hook) -> int:
             rendered = True
             frames += 1
 
-        fps = rate.fps
+        if rate.fps is None or fps is None or now - fps_at >= 0.25:
+            fps, fps_at = rate.fps, now  # the readout's figure, updated 4 times a second:
+            # a new text each frame would cost 3-4 ms of drawing it (the patches are cached)
         text = (None if args.no_overlay else overlay.readout_text(state, fps), state.help_visible)
         dumped = state.to_dict() if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
