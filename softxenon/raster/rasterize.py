@@ -7,8 +7,17 @@ It runs in two passes over each draw's triangles, so that no hidden fragment is 
 1. ``rasterize_depth`` (visibility): coverage and the depth test only.  A pixel that a
    fragment wins keeps its depth and the *tag* of the triangle that drew it
    (``draw_token << 32 | triangle``) in the framebuffer's ``ids`` buffer.
-2. ``draw_triangles`` (shading): walks the same triangles again and runs the fragment
-   shader only where the pixel's tag is its own, i.e. once per visible pixel.
+2. ``draw_triangles`` (shading): walks the same triangles again, skipping those that own
+   no pixel (``mark_owners`` runs between the passes), lists the pixels whose tag is the
+   triangle's own (``queue_pixels``), interpolates their varyings
+   (``interpolate_fragments``) and, 256 fragments at a time, runs the fragment shader over
+   them (``shade_batch``) and writes the colours (``write_colours``): once per visible pixel.
+
+The loops over pixels and fragments are written so that LLVM compiles them to SIMD code
+(4-8 pixels per instruction): no branch it cannot turn into a select, counters from 0 or
+unsigned (numba checks signed indices for negative values), and the functions compiled
+with ``njit_noalias`` where their arrays never overlap (see jit.py).  Rows of 16 pixels or
+more are first trimmed to the triangle's span (``row_span``).
 
 The pipeline runs pass 1 for every draw of a frame before any pass 2 (``Pipeline.queue``
 + ``resolve``), or both back to back for a lone draw (``Pipeline.draw``).  With GL_LESS a

@@ -4,7 +4,13 @@ Vectors are plain tuples of floats, ``(x, y, z)``: numba keeps them in registers
 shader allocates nothing.  Python has no operators on tuples, hence ``add(a, b)`` for
 GLSL's ``a + b``, ``mul(a, b)`` for the component-wise ``a * b`` and ``scale(a, s)`` for
 ``a * s``.  Every function here is jitted; a helper you write for your own shader must
-be decorated with ``@njit`` too (``from softxenon.shaders.glsl import njit``).
+be decorated too: ``@njit`` works, ``@shader_function`` (both importable from here) is
+faster.  The fragment shader runs in a loop over a batch of fragments that LLVM turns
+into SIMD code (rasterize.shade_batch) as long as everything in it can be inlined and has
+no data-dependent branch it cannot turn into a select: ``shader_function`` inlines a
+helper and gives it IEEE division (x / 0 = inf, as in GLSL; numba's default raises, and
+a possible exception keeps the loop scalar).  ``x ** y`` with a non-constant y calls
+libm's pow per fragment; ``pow`` here is SIMD-friendly.
 """
 
 import math
@@ -14,7 +20,7 @@ import numpy as np
 from softxenon.raster.jit import bits_float, float_bits, njit, shader_function
 from softxenon.raster.texture import texture  # noqa: F401  (re-exported: GLSL's texture())
 
-__all__ = ["njit", "texture", "vec3", "vec4", "add", "sub", "mul", "scale", "neg", "dot",
+__all__ = ["njit", "shader_function", "texture", "vec3", "vec4", "add", "sub", "mul", "scale", "neg", "dot",
            "length", "normalize", "reflect", "clamp", "mix", "exp2", "log2", "pow", "mat4_mul", "mat3_mul",
            "position_of", "uv_of", "normal_of"]
 
