@@ -70,7 +70,7 @@ def warn_if_compiling(program_list):
         _warned.add(p.name)
         module = programs.link(p)
         if programs.JIT_ENABLED and not programs.has_disk_cache(module):
-            print(f"softxenon: compiling the {p.name} shader program (first run only; ~10-30 s)...",
+            print(f"softxenon: compiling the {p.name} shader program (first run only; up to a minute)...",
                   file=sys.stderr, flush=True)
 
 
