@@ -85,6 +85,7 @@ class Pipeline:
     def __init__(self, width: int, height: int, threads: int | None = None):
         self.framebuffer = Framebuffer(width, height)
         self._slots = []     # Buffers, one per queued draw
+        self._frame = Buffers()  # per-frame work arrays (the owned flags of resolve)
         self._queue = []     # _Geometry of the draws waiting for resolve()
         self._token = 0      # numbers the draws: a triangle's tag is token << 32 | index
         self.threads = max(1, threads or int(os.environ.get("SOFTXENON_THREADS", 0)) or os.cpu_count() or 1)
@@ -146,7 +147,7 @@ class Pipeline:
         for g in queue:
             offsets[g.token - token0 + 1] = g.kept
         offsets = np.cumsum(offsets)
-        owned = np.zeros((n, offsets[-1]), dtype=np.uint8)
+        owned = self._frame.get("owned", n * offsets[-1], (), np.uint8)[:n * offsets[-1]].reshape(n, -1)
 
         def bands(first, step):
             won = [rasterize_depth(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z, g.bbox, fb.depth,

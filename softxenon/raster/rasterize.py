@@ -220,7 +220,9 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
 def mark_owners(ids, token0, offsets, owned, first_band, band_step):
     """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
     draw with token k that owns a pixel in bands first_band, first_band + band_step, ...
-    (tags of older frames have smaller tokens and are ignored)."""
+    (tags of older frames have smaller tokens and are ignored).  Clears ``owned`` first:
+    the pipeline reuses it from frame to frame."""
+    owned[:] = 0
     height = ids.shape[0]
     n_bands, band_rows = band_layout(height)
     n_tokens = offsets.shape[0] - 1
@@ -302,7 +304,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                 row0 += b0 * SUBPIXEL
                 row1 += b1 * SUBPIXEL
                 row2 += b2 * SUBPIXEL
-                if queued + (px1 - px0 + 1) > room:  # full: shade what is queued
+                if queued + n > room:  # full: shade what is queued
                     interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                           at_x, at_y, weights, frag, duvs, mipmapped)
                     shade_batch(frag, duvs, queued, u, tex, out)
