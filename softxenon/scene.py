@@ -321,7 +321,7 @@ def load_scene_or_obj(path=None) -> Scene:
 class Draw:
     """One draw call: a part of one object's mesh with one material and one texture."""
     name: str
-    vertices: np.ndarray   # float32 (N, 8): x y z, u v, nx ny nz (shared by the parts of a mesh)
+    vertices: np.ndarray   # float32 (N, 8): x y z, u v, nx ny nz (the ones this part uses)
     indices: np.ndarray    # uint32 (3T,): this part's triangles, indexing ``vertices``
     model: np.ndarray      # float64 (4, 4)
     material: MaterialParams
@@ -350,6 +350,25 @@ class ResourceCache:
         if path not in self.textures:
             self.textures[path] = load_texture(path)
         return self.textures[path]
+
+
+def part_arrays(mesh, first: int, count: int):
+    """The vertices and indices of one part of a mesh (indices first..first+count), with
+    only the vertices the part uses, in the mesh's order.  The parts of an OBJ share one
+    vertex array; drawn as it is, every part would run the vertex shader over all of it
+    (the Xenon scene: 19,160 vertices shaded a frame for 7,770 used).  A GPU's
+    post-transform cache shades only what is referenced; this does the same, once, at load.
+    The triangles and their vertices are unchanged, and so is the image."""
+    key = (first, count)
+    memo = mesh.__dict__.setdefault("_part_arrays", {})
+    if key not in memo:
+        idx = mesh.indices[first:first + count]
+        used = np.unique(idx)
+        if len(used) == len(mesh.vertices):  # the part uses all of them
+            memo[key] = (mesh.vertices, idx)
+        else:
+            memo[key] = (mesh.vertices[used], np.searchsorted(used, idx).astype(np.uint32))
+    return memo[key]
 
 
 def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
@@ -382,10 +401,11 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
                 if not any(str(tex_path) in w for w in mesh.warnings):  # loader: "not found"
                     mesh.warnings.append(f"{exc}; material {mtl.name!r} is drawn untextured")
                 cache.textures[tex_path] = texture = WHITE_TEXTURE
+            vertices, indices = part_arrays(mesh, part.first, part.count)
             draws.append(Draw(
                 name=f"{obj.name}/{part.name}" if part.name else obj.name,
-                vertices=mesh.vertices,
-                indices=mesh.indices[part.first: part.first + part.count],
+                vertices=vertices,
+                indices=indices,
                 model=model,
                 material=material,
                 texture=texture,

@@ -141,3 +141,23 @@ def test_bundled_scene_loads_and_prepares():
     assert 3000 <= triangles <= 20000
     assert any(d.texture.shape[0] > 1 for d in draws)  # textured
     assert draws[-1].unlit  # the light's marker comes last
+
+
+def test_each_part_carries_only_the_vertices_it_uses(tmp_path):
+    # two materials: two parts of one vertex array; each draw gets its own used vertices
+    # (the vertex stage then shades nothing it does not draw), the same triangles
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 1 0 0\nnewmtl b\nKd 0 1 0\n")
+    (tmp_path / "two.obj").write_text(CUBE.replace("f 1 2 3 4\n", "mtllib m.mtl\nusemtl a\nf 1 2 3 4\nusemtl b\n"))
+    from softxenon.obj import load_obj
+    mesh = load_obj(tmp_path / "two.obj")
+    assert len(mesh.parts) == 2 and len(mesh.vertices) == 8
+    draws = prepare(scene_from_obj(tmp_path / "two.obj"))[:2]
+    for d, part in zip(draws, mesh.parts):
+        assert len(d.vertices) == 4  # one quad of the cube each
+        assert d.indices.dtype == np.uint32 and d.indices.max() == 3
+        whole = mesh.vertices[mesh.indices[part.first:part.first + part.count]]
+        assert np.array_equal(d.vertices[d.indices], whole)  # corner by corner, the same triangles
+    from softxenon.scene import ResourceCache
+    cache = ResourceCache()  # the viewer re-prepares with one cache: compacted once, reused
+    again = prepare(scene_from_obj(tmp_path / "two.obj"), cache)[0]
+    assert prepare(scene_from_obj(tmp_path / "two.obj"), cache)[0].vertices is again.vertices
