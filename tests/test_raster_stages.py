@@ -12,8 +12,8 @@ from softxenon import transforms
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.pipeline import Pipeline
 from softxenon.raster.setup import setup_triangles
-from softxenon.raster.texture import (build_texture, level_of_detail, pack_texels, sample_linear, sample_nearest,
-                                      texture, unpack_texels)
+from softxenon.raster.texture import (build_texture, level_of_detail, level_size, pack_texels, sample_linear,
+                                      sample_nearest, texture, unpack_texels)
 
 
 # --- vertex + setup -----------------------------------------------------------------------
@@ -298,6 +298,15 @@ def test_texels_pack_one_int32_each_and_unpack_to_the_same_bytes():
     packed = pack_texels(rgb)
     assert packed.dtype == np.int32 and packed.tolist() == [0, 0xFFFFFF, 1 | 2 << 8 | 3 << 16, 200 | 100 << 8 | 50 << 16]
     assert (unpack_texels(packed) == rgb).all()
+
+
+@pytest.mark.parametrize("w, h", [(256, 256), (37, 5), (1, 100), (640, 3)])
+def test_level_size_is_the_size_of_every_level_built(w, h):
+    # the samplers work a level's size out (max(1, size >> level)) instead of reading it
+    tex = build_texture(np.zeros((h, w, 4), np.uint8), "mipmap")
+    assert tex.widths[-1] == 1 and tex.heights[-1] == 1
+    for level in range(len(tex.widths)):
+        assert level_size(tex, level) == (tex.widths[level], tex.heights[level])
 
 
 def test_texture_of_non_finite_uv_is_black_not_a_crash():

@@ -120,10 +120,17 @@ def texel(tex, level, x, y):
 
 
 @shader_function
+def level_size(tex, level):
+    """A level's width and height: GL's max(1, size >> level), as glGenerateMipmap (and
+    build_texture) made them.  Worked out, not looked up: in the SIMD loop a look-up per
+    level is a gather instruction, two of them per sample."""
+    return max(tex.widths[0] >> level, 1), max(tex.heights[0] >> level, 1)
+
+
+@shader_function
 def sample_nearest(tex, level, u, v):
     # REPEAT first (fract), so that huge uv never overflow an integer
-    w = tex.widths[level]
-    h = tex.heights[level]
+    w, h = level_size(tex, level)
     x = min(int(np.floor((u - np.floor(u)) * w)), w - 1)
     y = min(int(np.floor((v - np.floor(v)) * h)), h - 1)
     return texel(tex, level, x, y)
@@ -131,8 +138,7 @@ def sample_nearest(tex, level, u, v):
 
 @shader_function
 def sample_linear(tex, level, u, v):
-    w = tex.widths[level]
-    h = tex.heights[level]
+    w, h = level_size(tex, level)
     s = (u - np.floor(u)) * w - 0.5  # REPEAT first; texel centres at +0.5
     t = (v - np.floor(v)) * h - 0.5
     fs = np.floor(s)
