@@ -33,6 +33,9 @@ from softxenon.raster.framebuffer import Framebuffer
 from softxenon.raster.rasterize import BANDS, bin_triangles, mark_owners, rasterize_depth
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
+# Below this many vertices plus indices in a frame's draws, stages 1-3 run on one thread
+PARALLEL_GEOMETRY_MIN = 200_000
+
 
 @dataclass
 class DrawStats:
@@ -170,8 +173,12 @@ class Pipeline:
     def _geometry_of(self, queue):
         """Stages 1-3 of the queued draws.  Draws are independent (each has its own work
         buffers) and the stage kernels release the GIL, so with several draws each thread
-        takes a share, balanced by size; one draw alone cuts its vertices between threads."""
-        if self.threads == 1 or len(queue) < 2:
+        takes a share, balanced by size; one draw alone cuts its vertices between threads.
+        Small draws run on this thread, one after the other: their kernels take microseconds
+        and the Python between them holds the GIL, so two threads only take turns (the
+        Xenon scene's 24 draws, 49,000 vertices and indices: 0.4 ms slower shared out)."""
+        work = sum(g.inputs[2].shape[0] + g.inputs[3].shape[0] for g in queue)
+        if self.threads == 1 or len(queue) < 2 or work < PARALLEL_GEOMETRY_MIN:
             for g in queue:
                 self._geometry(g, *g.inputs)
             return
