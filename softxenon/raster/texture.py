@@ -113,10 +113,12 @@ def unpack_texels(packed: np.ndarray) -> np.ndarray:
 # would too, but inlining a function that takes arrays at numba's level leaves
 # reference-count calls in the loop, and those keep LLVM from vectorising it)
 @shader_function
-def texel(tex, level, x, y):
-    """Texel (x, y) of a level; x and y must already be wrapped into the level."""
-    t = tex.texels[tex.offsets[level] + y * tex.widths[level] + x]
-    return (t & 255) * INV_255, ((t >> 8) & 255) * INV_255, ((t >> 16) & 255) * INV_255
+def texel_bytes(tex, level, x, y):
+    """Texel (x, y) of a level as its three bytes (0..255, as floats); x and y must
+    already be wrapped into the level.  The callers scale by 1 / 255 once, after
+    filtering, not once per texel and channel."""
+    t = tex.texels[tex.offsets[level] + y * max(tex.widths[0] >> level, 1) + x]
+    return float(t & 255), float((t >> 8) & 255), float(t >> 16)  # packed with no 4th byte
 
 
 @shader_function
@@ -133,7 +135,8 @@ def sample_nearest(tex, level, u, v):
     w, h = level_size(tex, level)
     x = min(int(np.floor((u - np.floor(u)) * w)), w - 1)
     y = min(int(np.floor((v - np.floor(v)) * h)), h - 1)
-    return texel(tex, level, x, y)
+    r, g, b = texel_bytes(tex, level, x, y)
+    return r * INV_255, g * INV_255, b * INV_255
 
 
 @shader_function
@@ -152,14 +155,14 @@ def sample_linear(tex, level, u, v):
     y0 = min(y0 + h if y0 < 0 else y0, h - 1)
     x1 = x0 + 1 if x0 + 1 < w else 0
     y1 = y0 + 1 if y0 + 1 < h else 0
-    r00, g00, b00 = texel(tex, level, x0, y0)
-    r10, g10, b10 = texel(tex, level, x1, y0)
-    r01, g01, b01 = texel(tex, level, x0, y1)
-    r11, g11, b11 = texel(tex, level, x1, y1)
-    w00 = (1 - fx) * (1 - fy)
-    w10 = fx * (1 - fy)
-    w01 = (1 - fx) * fy
-    w11 = fx * fy
+    r00, g00, b00 = texel_bytes(tex, level, x0, y0)
+    r10, g10, b10 = texel_bytes(tex, level, x1, y0)
+    r01, g01, b01 = texel_bytes(tex, level, x0, y1)
+    r11, g11, b11 = texel_bytes(tex, level, x1, y1)
+    w00 = (1 - fx) * (1 - fy) * INV_255  # the weights carry the bytes' 1 / 255
+    w10 = fx * (1 - fy) * INV_255
+    w01 = (1 - fx) * fy * INV_255
+    w11 = fx * fy * INV_255
     return (w00 * r00 + w10 * r10 + w01 * r01 + w11 * r11,
             w00 * g00 + w10 * g10 + w01 * g01 + w11 * g11,
             w00 * b00 + w10 * b10 + w01 * b01 + w11 * b11)
