@@ -30,6 +30,15 @@ if os.environ.get("SOFTXENON_NO_JIT") == "1":
 
 import numba  # noqa: E402
 
+import llvmlite.binding  # noqa: E402
+
+# Short loops: a triangle's row is often 5-15 pixels, fewer than one vectorised
+# iteration of 16, so LLVM's default (SIMD body, scalar remainder) ran most of them
+# scalar.  This makes LLVM mask the last iteration instead (AVX-512 and AVX2 have masked
+# loads and stores): the visibility pass of the Xenon scene 8.3 -> 6.8 ms on one thread.
+# It is an LLVM option, so it applies to every kernel compiled in this process.
+llvmlite.binding.set_option("softxenon", "-prefer-predicate-over-epilogue=predicate-else-scalar-epilogue")
+
 njit = numba.njit
 JIT_ENABLED = not numba.config.DISABLE_JIT
 SHADER_OPTIONS = dict(forceinline=True, error_model="numpy")
