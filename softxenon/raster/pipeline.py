@@ -157,7 +157,7 @@ class Pipeline:
                                    fb.ids, g.token, first, step) for g in queue]
             mark_owners(fb.ids, token0, offsets, owned[first], first, step)
             shaded = [g.linked.draw_triangles(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_iw, g.bbox,
-                                              g.varyings, g.uniforms, g.texture, fb.color, fb.ids, g.token,
+                                              g.varyings, g.uniforms, g.texture, fb.rgba, fb.ids, g.token,
                                               owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
                                               first, step) for g in queue]
             return won, shaded

@@ -29,7 +29,7 @@ in   kept, vid, bbox                 from the setup stage (triangles counter-clo
      win_xy, win_z, win_iw           per vertex, from the setup stage
      varyings  float32 (cap, V)      per-vertex varyings (vertex and clip stages)
      u, tex                          uniforms and the draw's texture, for the shader
-out  color     float32 (H, W, 3)     row 0 is the bottom row (GL window coordinates)
+out  rgba      uint32 (H, W)         RGBA8; row 0 is the bottom row (GL window coordinates)
      depth     float32 (H, W), ids int64 (H, W)
      returns the number of fragments that won the depth test (pass 1) or were shaded (2)
 
@@ -55,6 +55,7 @@ depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.progr
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
+from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
@@ -252,14 +253,12 @@ def shade_batch(frag, duvs, n, u, tex, out):
         v = varyings_of(frag, i)  # a tuple of the program's varyings, made by program.link()
         duv = (duvs[0, i], duvs[1, i], duvs[2, i], duvs[3, i])
         r, g, b = fragment_shader(v, duv, u, tex)
-        out[0, i] = r
-        out[1, i] = g
-        out[2, i] = b
+        out[i] = rgba8(r, g, b)  # as the RGBA8 buffer stores it (framebuffer.py)
 
 
-def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, color, ids, token,
+def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, rgba, ids, token,
                    owned, first_band, band_step):
-    height, width = color.shape[0], color.shape[1]
+    height, width = rgba.shape[0], rgba.shape[1]
     mipmapped = filter_of(tex) == FILTER_MIPMAP  # a constant: compiled once per filter
     # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
     # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
@@ -276,7 +275,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     at_x = np.empty(room, dtype=np.int64)          # and pixels
     at_y = np.empty(room, dtype=np.int64)
     weights = np.empty((3, room), dtype=np.float64)  # perspective-correct barycentrics
-    out = np.empty((3, room), dtype=np.float32)    # the colours shade_batch returns
+    out = np.empty(room, dtype=np.uint32)          # the RGBA8 colours shade_batch returns
     queued = 0
     shaded = 0
     for band in range(first_band, n_bands, band_step):
@@ -308,7 +307,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                     interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                           at_x, at_y, weights, frag, duvs, mipmapped)
                     shade_batch(frag, duvs, queued, u, tex, out)
-                    write_colours(out, at_y, at_x, queued, color)
+                    write_colours(out, at_y, at_x, queued, rgba)
                     shaded += queued
                     queued = first = 0
                 queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, at_x, at_y, queued)
@@ -316,11 +315,11 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                                   at_x, at_y, weights, frag, duvs, mipmapped)
             if queued >= BATCH:
                 shade_batch(frag, duvs, queued, u, tex, out)
-                write_colours(out, at_y, at_x, queued, color)
+                write_colours(out, at_y, at_x, queued, rgba)
                 shaded += queued
                 queued = 0
     shade_batch(frag, duvs, queued, u, tex, out)
-    write_colours(out, at_y, at_x, queued, color)
+    write_colours(out, at_y, at_x, queued, rgba)
     return shaded + queued
 
 
@@ -389,10 +388,8 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
 
 
 @njit(cache=True, nogil=True)
-def write_colours(out, at_y, at_x, n, color):
-    """The shaded batch back into the framebuffer: fragment i to pixel (at_x[i], at_y[i])."""
+def write_colours(out, at_y, at_x, n, rgba):
+    """The shaded batch back into the framebuffer: fragment i to pixel (at_x[i], at_y[i]),
+    one RGBA8 word each."""
     for i in range(n):
-        y, x = at_y[i], at_x[i]
-        color[y, x, 0] = out[0, i]
-        color[y, x, 1] = out[1, i]
-        color[y, x, 2] = out[2, i]
+        rgba[at_y[i], at_x[i]] = out[i]
