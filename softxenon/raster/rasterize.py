@@ -346,10 +346,15 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
     a0, b0, a1, b1, a2, b2, e00, e10, e20 = edge_functions(win_xy, vid, t, px0, py0)
     inv_area = 1.0 / (e00 + e10 + e20)
     iw0, iw1, iw2 = win_iw[i0], win_iw[i1], win_iw[i2]
+    # The edge functions in float64: still exact (integers below 2**53, see
+    # conventions.GUARD_BAND), and a float multiply is one instruction where a 64-bit
+    # integer one is three.
+    e00, e10 = float(e00), float(e10)
+    sa0, sb0, sa1, sb1 = float(a0 * SUBPIXEL), float(b0 * SUBPIXEL), float(a1 * SUBPIXEL), float(b1 * SUBPIXEL)
     for i in range(lo, hi):
-        dx, dy = at_x[i] - px0, at_y[i] - py0
-        l0 = (e00 + (a0 * dx + b0 * dy) * SUBPIXEL) * inv_area  # exact in int64, then scaled
-        l1 = (e10 + (a1 * dx + b1 * dy) * SUBPIXEL) * inv_area
+        dx, dy = float(at_x[i] - px0), float(at_y[i] - py0)
+        l0 = (e00 + (sa0 * dx + sb0 * dy)) * inv_area  # the exact edge value, then scaled
+        l1 = (e10 + (sa1 * dx + sb1 * dy)) * inv_area
         l2 = 1.0 - l0 - l1
         q0 = l0 * iw0  # perspective correction: weights by 1/w, renormalised
         q1 = l1 * iw1
@@ -367,18 +372,18 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
         # (the quad's other pixels need not be covered)
         for i in range(lo, hi):
             px, py = at_x[i], at_y[i]
-            qx = (px & ~1) - px0  # the quad's bottom-left pixel, from (px0, py0)
-            qy = (py & ~1) - py0
-            ea0 = e00 + (a0 * qx + b0 * qy) * SUBPIXEL
-            ea1 = e10 + (a1 * qx + b1 * qy) * SUBPIXEL
+            qx = float((px & ~1) - px0)  # the quad's bottom-left pixel, from (px0, py0)
+            qy = float((py & ~1) - py0)
+            ea0 = e00 + (sa0 * qx + sb0 * qy)
+            ea1 = e10 + (sa1 * qx + sb1 * qy)
             ua, va = perspective_uv(ea0 * inv_area, ea1 * inv_area, 1.0 - (ea0 + ea1) * inv_area,
                                     iw0, iw1, iw2, varyings, i0, i1, i2)
-            eb0 = ea0 + a0 * SUBPIXEL
-            eb1 = ea1 + a1 * SUBPIXEL
+            eb0 = ea0 + sa0
+            eb1 = ea1 + sa1
             ub, vb = perspective_uv(eb0 * inv_area, eb1 * inv_area, 1.0 - (eb0 + eb1) * inv_area,
                                     iw0, iw1, iw2, varyings, i0, i1, i2)
-            ec0 = ea0 + b0 * SUBPIXEL
-            ec1 = ea1 + b1 * SUBPIXEL
+            ec0 = ea0 + sb0
+            ec1 = ea1 + sb1
             uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area, 1.0 - (ec0 + ec1) * inv_area,
                                     iw0, iw1, iw2, varyings, i0, i1, i2)
             duvs[0, i] = ub - ua
