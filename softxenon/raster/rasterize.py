@@ -59,7 +59,7 @@ from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
-BANDS = 64  # row bands, shared out between threads (pipeline.py)
+BANDS = 32  # row bands, shared out between threads (pipeline.py)
 SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row_span)
 
 fragment_shader = None  # bound to the program's fragment shader by program.link()
