@@ -55,8 +55,7 @@ class Renderer:
             stats = self.pipeline.queue(UNLIT if d.unlit else program, d.vertices, d.indices, u,
                                         self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
             self.last_stats.append((d.name, stats))
-        self.pipeline.resolve()  # shade every visible pixel once (see raster/pipeline.py)
-        return self.pipeline.image()
+        return self.pipeline.image()  # resolves the queue: every visible pixel shaded once
 
 
 _warned = set()

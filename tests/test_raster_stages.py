@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rasterkit import TEXTURED, WHITE, clip_uniforms, coverage, draw, vertex_array
+from rasterkit import TEXTURED, UNLIT, WHITE, clip_uniforms, coverage, draw, vertex_array
 from softxenon import transforms
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.pipeline import Pipeline
@@ -348,3 +348,21 @@ def test_row_span_trims_a_wide_row_to_the_triangle():
     lo, hi = row_span(-10, 20, 5, 1, -1, 0, n)
     assert lo <= 10 and hi >= 21 and hi - lo <= 11 + 4  # one column of slack each side, per edge
     assert row_span(-10, 20, -1, 1, -1, 0, n)[0] == row_span(-10, 20, -1, 1, -1, 0, n)[1]  # e2 < 0: empty
+
+
+def test_clear_keeps_gl_order_though_it_is_done_at_resolve():
+    # clear() is applied by the next resolve, band by band; what it must still mean:
+    quad = vertex_array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]])
+    idx = np.array([0, 1, 2, 0, 2, 3], np.uint32)
+    p = Pipeline(16, 12, threads=2)
+    p.clear((0.2, 0.4, 0.6))
+    assert (p.image() == [51, 102, 153]).all()          # a clear alone shows
+    assert (p.framebuffer.depth == 1.0).all()            # reading the buffer applies it
+    p.queue(UNLIT, quad, idx, clip_uniforms(colour=(1.0, 0.0, 0.0)), WHITE)
+    p.clear((0.0, 0.0, 1.0))                             # a draw queued before a clear
+    assert (p.image() == [0, 0, 255]).all()              # is drawn, then cleared away
+    p.queue(UNLIT, quad, idx, clip_uniforms(colour=(0.0, 1.0, 0.0)), WHITE)
+    assert (p.image() == [0, 255, 0]).all()              # after it, drawn on the cleared frame
+    p.clear((0.0, 0.0, 0.0))
+    p.queue(UNLIT, quad[:0], idx[:0], clip_uniforms(), WHITE)  # nothing to draw: still cleared
+    assert not p.image().any() and (p.framebuffer.depth == 1.0).all()

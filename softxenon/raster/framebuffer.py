@@ -45,7 +45,10 @@ class Framebuffer:
     def clear(self, background=(0.0, 0.0, 0.0), by_rows=None):
         """glClearColor + glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT).  ``by_rows``,
         if given, runs job(y0, y1) over row slices (the pipeline's threads)."""
-        packed = rgba8(*(float(c) for c in background))
+        self.clear_packed(rgba8(*(float(c) for c in background)), by_rows)
+
+    def clear_packed(self, packed, by_rows=None):
+        """clear() to an RGBA8 word (rgba8)."""
         (by_rows or _all_rows)(self.height, lambda y0, y1: clear_buffers(
             self.rgba[y0:y1], self.depth[y0:y1], packed, DEPTH_CLEAR))
 

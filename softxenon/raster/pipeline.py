@@ -29,8 +29,10 @@ import numpy as np
 
 from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
-from softxenon.raster.framebuffer import Framebuffer
-from softxenon.raster.rasterize import BANDS, bin_triangles, mark_owners, rasterize_depth
+from softxenon.raster.conventions import DEPTH_CLEAR
+from softxenon.raster.framebuffer import Framebuffer, rgba8
+from softxenon.raster.rasterize import (BANDS, bands_to_image, bin_triangles, clear_bands, mark_owners,
+                                        rasterize_depth)
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
 # Below this many vertices plus indices in a frame's draws, stages 1-3 run on one thread
@@ -86,7 +88,8 @@ class _Geometry:
 
 class Pipeline:
     def __init__(self, width: int, height: int, threads: int | None = None):
-        self.framebuffer = Framebuffer(width, height)
+        self._fb = Framebuffer(width, height)
+        self._pending_clear = None  # clear() waits for the next resolve (see clear)
         self._slots = []     # Buffers, one per queued draw
         self._frame = Buffers()  # per-frame work arrays (the owned flags of resolve)
         self._queue = []     # _Geometry of the draws waiting for resolve()
@@ -94,17 +97,38 @@ class Pipeline:
         self.threads = max(1, threads or int(os.environ.get("SOFTXENON_THREADS", 0)) or os.cpu_count() or 1)
         self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="softxenon-raster") if self.threads > 1 else None
 
+    @property
+    def framebuffer(self) -> Framebuffer:
+        """The framebuffer, with any clear() still waiting applied."""
+        self._apply_clear()
+        return self._fb
+
     def resize(self, width: int, height: int):
-        if (width, height) != (self.framebuffer.width, self.framebuffer.height):
-            self.framebuffer = Framebuffer(width, height)
+        if (width, height) != (self._fb.width, self._fb.height):
+            self._fb = Framebuffer(width, height)
 
     def clear(self, background=(0.0, 0.0, 0.0)):
-        """glClear of colour and depth, the rows shared out between the threads."""
-        self.framebuffer.clear(background, self._by_rows)
+        """glClear of colour and depth.  Done by the next resolve(), each thread clearing
+        its own row bands just before it rasterizes them (cache-warm, and no round of the
+        threads of its own); reading the framebuffer first applies it."""
+        if self._queue:
+            self.resolve()  # draws queued before the clear come first, as in GL
+        self._pending_clear = rgba8(*(float(c) for c in background))
+
+    def _apply_clear(self):
+        if self._pending_clear is not None:
+            packed, self._pending_clear = self._pending_clear, None
+            self._fb.clear_packed(packed, self._by_rows)
 
     def image(self) -> np.ndarray:
-        """The framebuffer as a top-down (H, W, 3) uint8 image, converted on every thread."""
-        return self.framebuffer.to_image(by_rows=self._by_rows)
+        """The frame as a top-down (H, W, 3) uint8 image.  Draws still queued are resolved
+        first, each thread converting its own bands as soon as it has shaded them."""
+        out = np.empty((self._fb.height, self._fb.width, 3), dtype=np.uint8)
+        if self._queue:
+            self._resolve(out)
+        else:
+            self.framebuffer.to_image(out, by_rows=self._by_rows)
+        return out
 
     def draw(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
         """Draw indexed triangles with a shader program now (glDrawElements)."""
@@ -135,11 +159,20 @@ class Pipeline:
         each, so every pixel is shaded once, by the draw that owns it.  Each thread does
         both raster passes of every draw for its own row bands, so the threads meet twice
         per frame, not once per draw."""
-        queue, self._queue, fb = self._queue, [], self.framebuffer
+        self._resolve(None)
+
+    def _resolve(self, image):
+        """resolve(); with ``image`` (a top-down (H, W, 3) uint8 array) the threads also
+        convert their bands into it once they are shaded (Pipeline.image)."""
+        queue, self._queue, fb = self._queue, [], self._fb
         self._geometry_of(queue)
         queue = [g for g in queue if g.kept]
         if not queue:
+            self._apply_clear()
+            if image is not None:
+                fb.to_image(image, by_rows=self._by_rows)
             return
+        background, self._pending_clear = self._pending_clear, None
 
         # which triangles own a pixel after pass 1: the shading pass skips the others (the
         # hidden ones: the back of a closed mesh, what is covered), one array per thread,
@@ -153,6 +186,8 @@ class Pipeline:
         owned = self._frame.get("owned", n * offsets[-1], (), np.uint8)[:n * offsets[-1]].reshape(n, -1)
 
         def bands(first, step):
+            if background is not None:
+                clear_bands(fb.rgba, fb.depth, background, DEPTH_CLEAR, first, step)
             won = [rasterize_depth(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z, g.bbox, fb.depth,
                                    fb.ids, g.token, first, step) for g in queue]
             mark_owners(fb.ids, token0, offsets, owned[first], first, step)
@@ -160,6 +195,8 @@ class Pipeline:
                                               g.varyings, g.uniforms, g.texture, fb.rgba, fb.ids, g.token,
                                               owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
                                               first, step) for g in queue]
+            if image is not None:
+                bands_to_image(fb.rgba, image, first, step)
             return won, shaded
 
         results = [bands(0, 1)] if n == 1 else [j.result() for j in
@@ -218,7 +255,7 @@ class Pipeline:
         g.win_iw = buf.get("win_iw", cap_v, (), np.float64)
         g.vid = tris  # setup compacts the kept triangles in place
         g.bbox = buf.get("bbox", tris.shape[0], (4,), np.int32)
-        fb = self.framebuffer
+        fb = self._fb
         g.kept = setup_triangles(tris, n_tris, clip, fb.width, fb.height, cull, g.win_xy, g.win_z, g.win_iw,
                                  g.vid, g.bbox)
         g.stats.triangles_set_up = g.kept

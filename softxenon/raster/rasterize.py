@@ -55,7 +55,7 @@ depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.progr
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
-from softxenon.raster.framebuffer import rgba8
+from softxenon.raster.framebuffer import clear_buffers, convert_to_image, rgba8
 from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
@@ -215,6 +215,28 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
                 row1 += b1 * SUBPIXEL
                 row2 += b2 * SUBPIXEL
     return won
+
+
+@njit(cache=True, nogil=True)
+def clear_bands(rgba, depth, packed, d, first_band, band_step):
+    """glClear of bands first_band, first_band + band_step, ...: a thread clears its own
+    bands just before pass 1 draws into them (Pipeline.clear)."""
+    height = rgba.shape[0]
+    n_bands, band_rows = band_layout(height)
+    for band in range(first_band, n_bands, band_step):
+        y0, y1 = band * band_rows, min(band * band_rows + band_rows, height)
+        clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d)
+
+
+@njit(cache=True, nogil=True)
+def bands_to_image(rgba, image, first_band, band_step):
+    """The read-back (framebuffer.convert_to_image) of bands first_band, first_band +
+    band_step, ... into the top-down ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
+    height = rgba.shape[0]
+    n_bands, band_rows = band_layout(height)
+    for band in range(first_band, n_bands, band_step):
+        y0, y1 = band * band_rows, min(band * band_rows + band_rows, height)
+        convert_to_image(rgba[y0:y1], image[height - y1:height - y0])
 
 
 @njit(cache=True, nogil=True)
