@@ -56,6 +56,20 @@ def test_index_beyond_the_vertices_is_ignored():
     assert stats.triangles_clipped == 1
 
 
+@pytest.mark.parametrize("size", [(0, 0), (10, 0), (0, 10)])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_zero_sized_framebuffer_draws_nothing_and_does_not_fail(size, threads):
+    # (a window minimised to nothing, a pipeline made before its size is known)
+    from rasterkit import UNLIT, WHITE, clip_uniforms
+    from softxenon.raster.pipeline import Pipeline
+    v = vertex_array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]])
+    p = Pipeline(*size, threads=threads)
+    p.clear((1.0, 0.0, 0.0))
+    stats = p.queue(UNLIT, v, np.array([0, 1, 2, 0, 2, 3], np.uint32), clip_uniforms(), WHITE)
+    assert p.image().shape == (size[1], size[0], 3)
+    assert stats.fragments == 0 and stats.triangles_set_up == 0
+
+
 @pytest.mark.parametrize("size", [(1, 1), (4000, 3000), (1, 300), (300, 1)])
 def test_tiny_and_large_framebuffers(size):
     v = vertex_array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]])

@@ -135,9 +135,10 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
 
 @njit(cache=True, inline="always")
 def band_layout(height):
-    """(number of row bands, rows per band) for a framebuffer ``height`` rows high."""
-    n_bands = min(BANDS, height)
-    return n_bands, (height + n_bands - 1) // n_bands
+    """(number of row bands, rows per band) for a framebuffer ``height`` rows high (at
+    least one band of one row: a zero-height framebuffer has one empty band)."""
+    n_bands = max(min(BANDS, height), 1)
+    return n_bands, max((height + n_bands - 1) // n_bands, 1)
 
 
 @njit(cache=True, nogil=True)
