@@ -9,9 +9,10 @@ shading.  :meth:`Pipeline.draw` runs both for one draw at once, as glDrawElement
 A whole frame goes faster through :meth:`Pipeline.queue` for every draw, then
 :meth:`Pipeline.resolve`: every draw's visibility pass comes first, so each pixel is
 shaded once, by the draw that finally owns it.  The images are identical.  At resolve
-the draws' stages 1-3 are shared out between the threads, then each thread takes its
-share of the row bands through both raster passes of every draw: the threads meet twice
-per frame.
+the draws' stages 1-3 run (shared out between the threads when the frame is big), then
+each thread takes its share of the row bands through the clear, both raster passes of
+every draw and the conversion to the image: one round of the threads per frame for the
+raster work.
 
 :class:`Pipeline` owns a framebuffer and the work buffers the stages write into (one set
 per queued draw); they grow when a draw needs more room and are reused afterwards, so a
@@ -154,11 +155,11 @@ class Pipeline:
         return g.stats
 
     def resolve(self):
-        """Run every queued draw: stages 1-3 of each (the draws shared out between the
-        threads), then the visibility pass of each, in order, then the shading pass of
-        each, so every pixel is shaded once, by the draw that owns it.  Each thread does
-        both raster passes of every draw for its own row bands, so the threads meet twice
-        per frame, not once per draw."""
+        """Run every queued draw: stages 1-3 of each (_geometry_of), then the visibility
+        pass of each, in order, then the shading pass of each, so every pixel is shaded
+        once, by the draw that owns it.  Each thread does both raster passes of every draw
+        for its own row bands (after a pending clear of them), so the threads meet once
+        per frame for the raster work, not once per draw."""
         self._resolve(None)
 
     def _resolve(self, image):
