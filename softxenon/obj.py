@@ -62,6 +62,9 @@ class Mesh:
     materials: dict[str, Material]
     stats: dict  # what `softxenon info` prints
     warnings: list[str] = field(default_factory=list)
+    # (first, count) -> (vertices, indices) of one part with only its own vertices
+    # (scene.part_arrays fills it, once per part)
+    part_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 
 # ------------------------------------------------------------------------ reading text

@@ -360,7 +360,7 @@ def part_arrays(mesh, first: int, count: int):
     post-transform cache shades only what is referenced; this does the same, once, at load.
     The triangles and their vertices are unchanged, and so is the image."""
     key = (first, count)
-    memo = mesh.__dict__.setdefault("_part_arrays", {})
+    memo = mesh.part_cache
     if key not in memo:
         idx = mesh.indices[first:first + count]
         used = np.unique(idx)

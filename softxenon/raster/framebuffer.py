@@ -16,6 +16,7 @@ import numpy as np
 
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.jit import njit, njit_noalias
+from softxenon.raster.texture import unpack_texels
 
 
 @njit(cache=True, inline="always")
@@ -42,21 +43,20 @@ class Framebuffer:
         # tags only grow, so an old frame's tag never matches and this needs no clearing
         self.ids = np.zeros((self.height, self.width), dtype=np.int64)
 
-    def clear(self, background=(0.0, 0.0, 0.0), by_rows=None):
-        """glClearColor + glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT).  ``by_rows``,
-        if given, runs job(y0, y1) over row slices (the pipeline's threads)."""
-        self.clear_packed(rgba8(*(float(c) for c in background)), by_rows)
-
-    def clear_packed(self, packed, by_rows=None):
-        """clear() to an RGBA8 word (rgba8)."""
+    def clear(self, packed, by_rows=None):
+        """glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT) to the RGBA8 word ``packed``
+        (rgba8 of glClearColor's colour) and depth 1.  ``by_rows``, if given, runs
+        job(y0, y1) over row slices (the pipeline's threads)."""
         (by_rows or _all_rows)(self.height, lambda y0, y1: clear_buffers(
             self.rgba[y0:y1], self.depth[y0:y1], packed, DEPTH_CLEAR))
 
     @property
     def color(self) -> np.ndarray:
         """The colour buffer as floats, (H, W, 3) bottom-up rows, k / 255 (a copy: for
-        tests and the teaching pictures; the pipeline writes ``rgba``)."""
-        return (np.stack([(self.rgba >> s) & 255 for s in (0, 8, 16)], axis=-1) / np.float32(255.0)).astype(np.float32)
+        tests and the teaching pictures; the pipeline writes ``rgba``).  Its words are
+        packed as texels are (r | g << 8 | b << 16, the 4th byte aside)."""
+        bytes_ = unpack_texels(self.rgba.reshape(-1)).reshape(self.height, self.width, 3)
+        return bytes_ / np.float32(255.0)
 
     def to_image(self, out: np.ndarray | None = None, by_rows=None) -> np.ndarray:
         """The colour buffer as a top-down (H, W, 3) uint8 image."""

@@ -4,7 +4,7 @@
 Python through numba's own NUMBA_DISABLE_JIT, so a student can step through any stage
 in a debugger; the images are the same.
 
-Two tools for the shading loop (rasterize.shade_batch), which LLVM turns into SIMD code
+Three tools for the shading loop (rasterize.shade_batch), which LLVM turns into SIMD code
 (8 fragments per instruction) only when it may:
 
 * ``njit_noalias``: numba cannot tell LLVM that two array arguments never overlap, and
@@ -64,25 +64,21 @@ if JIT_ENABLED:
         wrap = njit(pipeline_class=NoAliasCompiler, **options)
         return wrap if fn is None else wrap(fn)
 
-    @intrinsic
-    def float_bits(typingctx, x):
-        """The bits of a float64, as an int64."""
-        if x != types.float64:
-            return None
+    def _bitcast(source, target):
+        """An intrinsic that reinterprets a ``source`` value's bits as a ``target`` (one
+        LLVM bitcast: no instruction at all once compiled)."""
+        def cast(typingctx, x):
+            if x != source:
+                return None
 
-        def codegen(context, builder, signature, args):
-            return builder.bitcast(args[0], context.get_value_type(types.int64))
-        return types.int64(types.float64), codegen
+            def codegen(context, builder, signature, args):
+                return builder.bitcast(args[0], context.get_value_type(target))
+            return target(source), codegen
+        cast.__name__ = f"bitcast_{source}_{target}"
+        return intrinsic(cast)
 
-    @intrinsic
-    def bits_float(typingctx, b):
-        """The float64 whose bits are the int64 ``b``."""
-        if b != types.int64:
-            return None
-
-        def codegen(context, builder, signature, args):
-            return builder.bitcast(args[0], context.get_value_type(types.float64))
-        return types.float64(types.int64), codegen
+    float_bits = _bitcast(types.float64, types.int64)  # the bits of a float64, as an int64
+    bits_float = _bitcast(types.int64, types.float64)  # the float64 whose bits are an int64
 else:  # plain Python: the same functions, without numba
     def njit_noalias(fn=None, **options):
         return njit(**options) if fn is None else njit(fn)

@@ -119,7 +119,7 @@ class Pipeline:
     def _apply_clear(self):
         if self._pending_clear is not None:
             packed, self._pending_clear = self._pending_clear, None
-            self._fb.clear_packed(packed, self._by_rows)
+            self._fb.clear(packed, self._by_rows)
 
     def image(self) -> np.ndarray:
         """The frame as a top-down (H, W, 3) uint8 image.  Draws still queued are resolved
@@ -215,17 +215,18 @@ class Pipeline:
         Small draws run on this thread, one after the other: their kernels take microseconds
         and the Python between them holds the GIL, so two threads only take turns (the
         Xenon scene's 24 draws, 49,000 vertices and indices: 0.4 ms slower shared out)."""
-        work = sum(g.inputs[2].shape[0] + g.inputs[3].shape[0] for g in queue)
-        if self.threads == 1 or len(queue) < 2 or work < PARALLEL_GEOMETRY_MIN:
+        def size(g):  # vertices + indices: the work of its stages 1-3
+            return g.inputs[2].shape[0] + g.inputs[3].shape[0]
+        if self.threads == 1 or len(queue) < 2 or sum(map(size, queue)) < PARALLEL_GEOMETRY_MIN:
             for g in queue:
                 self._geometry(g, *g.inputs)
             return
         shares = [[] for _ in range(self.threads)]
         load = [0] * self.threads
-        for g in sorted(queue, key=lambda g: -(g.inputs[2].shape[0] + g.inputs[3].shape[0])):
+        for g in sorted(queue, key=size, reverse=True):
             k = load.index(min(load))  # the least loaded thread takes the next biggest draw
             shares[k].append(g)
-            load[k] += g.inputs[2].shape[0] + g.inputs[3].shape[0]
+            load[k] += size(g)
 
         def run(share):
             for g in share:

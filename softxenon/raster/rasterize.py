@@ -141,6 +141,12 @@ def band_layout(height):
     return n_bands, max((height + n_bands - 1) // n_bands, 1)
 
 
+@njit(cache=True, inline="always")
+def band_rows_of(band, band_rows, height):
+    """The rows [y0, y1) of one band (band_layout)."""
+    return band * band_rows, min(band * band_rows + band_rows, height)
+
+
 @njit(cache=True, nogil=True)
 def bin_triangles(kept, bbox, height, starts, lists):
     """Sort triangles into the row bands their boxes touch, keeping submission order (a
@@ -176,8 +182,8 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
     base = token << 32
     won = 0
     for band in range(first_band, n_bands, band_step):
-        y_lo = band * band_rows
-        y_hi = min(y_lo + band_rows, height) - 1
+        y_lo, y_end = band_rows_of(band, band_rows, height)
+        y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
@@ -225,7 +231,7 @@ def clear_bands(rgba, depth, packed, d, first_band, band_step):
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
-        y0, y1 = band * band_rows, min(band * band_rows + band_rows, height)
+        y0, y1 = band_rows_of(band, band_rows, height)
         clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d)
 
 
@@ -236,7 +242,7 @@ def bands_to_image(rgba, image, first_band, band_step):
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
-        y0, y1 = band * band_rows, min(band * band_rows + band_rows, height)
+        y0, y1 = band_rows_of(band, band_rows, height)
         convert_to_image(rgba[y0:y1], image[height - y1:height - y0])
 
 
@@ -251,7 +257,8 @@ def mark_owners(ids, token0, offsets, owned, first_band, band_step):
     n_bands, band_rows = band_layout(height)
     n_tokens = offsets.shape[0] - 1
     for band in range(first_band, n_bands, band_step):
-        for y in range(band * band_rows, min(band * band_rows + band_rows, height)):
+        y0, y1 = band_rows_of(band, band_rows, height)
+        for y in range(y0, y1):
             last = -1
             for x in range(ids.shape[1]):
                 tag = ids[y, x]
@@ -302,8 +309,8 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     queued = 0
     shaded = 0
     for band in range(first_band, n_bands, band_step):
-        y_lo = band * band_rows
-        y_hi = min(y_lo + band_rows, height) - 1
+        y_lo, y_end = band_rows_of(band, band_rows, height)
+        y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
