@@ -38,6 +38,17 @@ class Renderer:
     def render(self, scene: scenes.Scene, program: ShaderProgram | None = None, cull_back=False,
                draws: list | None = None) -> np.ndarray:
         """One frame of ``scene`` as a top-down (H, W, 3) uint8 image."""
+        self._queue_frame(scene, program, cull_back, draws)
+        return self.pipeline.image()  # resolves the queue: every visible pixel shaded once
+
+    def render_rgba(self, scene: scenes.Scene, program: ShaderProgram | None = None, cull_back=False,
+                    draws: list | None = None) -> np.ndarray:
+        """The same frame as OpenGL reads it back: bottom-up rows, (H, W, 4) uint8 RGBA
+        (Pipeline.image_rgba).  The viewer's form: it goes to the window texture as it is."""
+        self._queue_frame(scene, program, cull_back, draws)
+        return self.pipeline.image_rgba()
+
+    def _queue_frame(self, scene, program, cull_back, draws):
         width, height = scene.size
         if self.pipeline is None:
             self.pipeline = Pipeline(width, height)
@@ -55,7 +66,6 @@ class Renderer:
             stats = self.pipeline.queue(UNLIT if d.unlit else program, d.vertices, d.indices, u,
                                         self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
             self.last_stats.append((d.name, stats))
-        return self.pipeline.image()  # resolves the queue: every visible pixel shaded once
 
 
 _warned = set()

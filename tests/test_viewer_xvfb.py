@@ -16,6 +16,7 @@ import hashlib
 import json
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import time
@@ -115,11 +116,13 @@ def test_no_opengl_is_one_clear_line():
 
 
 class Viewer:
-    def __init__(self, display, tmp_path, *args):
+    def __init__(self, display, tmp_path, *args, hook=True):
         self.display = display
         self.state_file = tmp_path / "state.json"
         env = _env_without_display()
-        env.update(DISPLAY=display, SOFTXENON_VIEWER_STATE_FILE=str(self.state_file))
+        env.update(DISPLAY=display)
+        if hook:
+            env.update(SOFTXENON_VIEWER_STATE_FILE=str(self.state_file))
         self.out, self.err = open(tmp_path / "out.txt", "w+"), open(tmp_path / "err.txt", "w+")
         self.proc = subprocess.Popen([sys.executable, "-m", "softxenon", "view", *args], env=env, cwd=tmp_path,
                                      stdout=self.out, stderr=self.err)
@@ -268,5 +271,49 @@ def test_viewer_end_to_end(xvfb, tmp_path):
         v.xdotool("key", "Escape")
         assert v.proc.wait(20) == 0
         assert "fps" in v.stderr()
+    finally:
+        v.close()
+
+
+def xwd_rgb(display, window):
+    """A window's pixels as the X server holds them (an xwd dump of a 24-bit TrueColor
+    window, parsed here: 100 header bytes, the name, the colour map, then the rows)."""
+    env = dict(os.environ, DISPLAY=display)
+    data = subprocess.run(["xwd", "-silent", "-id", window], env=env, check=True, capture_output=True,
+                          timeout=20).stdout
+    h = struct.unpack(">25I", data[:100])
+    header_size, width, height, byte_order, bpp, bytes_per_line, masks, ncolours = (
+        h[0], h[4], h[5], h[7], h[11], h[12], h[14:17], h[19])
+    assert bpp == 32 and masks == (0xFF0000, 0xFF00, 0xFF), (bpp, masks)
+    words = np.frombuffer(data, dtype="<u4" if byte_order == 0 else ">u4", count=bytes_per_line // 4 * height,
+                          offset=header_size + 12 * ncolours).reshape(height, -1)[:, :width]
+    return np.stack([(words >> s) & 255 for s in (16, 8, 0)], axis=-1).astype(np.uint8)
+
+
+@pytest.mark.xvfb
+@pytest.mark.slow
+def test_continuous_viewer_shows_its_frames(xvfb, tmp_path):
+    """Without the hook, frames go to the display thread without waiting for it
+    (Window.present: the next frame renders while one is shown).  What the X server
+    shows must still be the CPU frame, exactly: read back with xwd, compared with a
+    headless render of the same (unchanged) view."""
+    if shutil.which("xwd") is None:
+        pytest.skip("xwd not installed (apt-get install x11-apps)")
+    from softxenon.render import render
+    expected = render(None, size=(320, 240), shading="phong")  # also warms the shader cache
+    v = Viewer(xvfb, tmp_path, "--size", "320x240", "--continuous", "--no-overlay", hook=False)
+    try:
+        # the title shows the frame rate once frames are coming
+        window = v.xdotool("search", "--sync", "--name", "fps").split()[0]
+        for _ in range(20):  # the first frames may still be on their way
+            shown = xwd_rgb(v.display, window)
+            if shown.shape == expected.shape and np.array_equal(shown, expected):
+                break
+            time.sleep(0.25)
+        assert shown.shape == expected.shape
+        assert np.array_equal(shown, expected), f"{np.count_nonzero((shown != expected).any(-1))} pixels differ"
+        v.xdotool("key", "Escape")
+        assert v.proc.wait(20) == 0
+        assert "frames rendered" in v.stderr()
     finally:
         v.close()

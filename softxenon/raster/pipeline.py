@@ -32,8 +32,8 @@ from softxenon.raster import program as programs
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.framebuffer import Framebuffer, rgba8
-from softxenon.raster.rasterize import (BANDS, bands_to_image, bin_triangles, clear_bands, mark_owners,
-                                        rasterize_depth)
+from softxenon.raster.rasterize import (BANDS, bands_to_image, bands_to_rgba, bin_triangles, clear_bands,
+                                        mark_owners, rasterize_depth)
 from softxenon.raster.setup import CULL_NONE, setup_triangles
 
 # Below this many vertices plus indices in a frame's draws, stages 1-3 run on one thread
@@ -126,10 +126,22 @@ class Pipeline:
         first, each thread converting its own bands as soon as it has shaded them."""
         out = np.empty((self._fb.height, self._fb.width, 3), dtype=np.uint8)
         if self._queue:
-            self._resolve(out)
+            self._resolve(out, bands_to_image)
         else:
             self.framebuffer.to_image(out, by_rows=self._by_rows)
         return out
+
+    def image_rgba(self) -> np.ndarray:
+        """The frame as OpenGL reads it back: bottom-up rows of RGBA8, an (H, W, 4) uint8
+        array (glReadPixels with GL_RGBA, GL_UNSIGNED_BYTE), copied in the threads' bands
+        like :meth:`image`.  No conversion: what a GL texture upload takes as it is."""
+        fb = self._fb
+        out = np.empty((fb.height, fb.width), dtype=np.uint32)
+        if self._queue:
+            self._resolve(out, bands_to_rgba)
+        else:
+            np.copyto(out, self.framebuffer.rgba)
+        return out.view(np.uint8).reshape(fb.height, fb.width, 4)  # little-endian: r, g, b, a
 
     def draw(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
         """Draw indexed triangles with a shader program now (glDrawElements)."""
@@ -160,18 +172,19 @@ class Pipeline:
         once, by the draw that owns it.  Each thread does both raster passes of every draw
         for its own row bands (after a pending clear of them), so the threads meet once
         per frame for the raster work, not once per draw."""
-        self._resolve(None)
+        self._resolve(None, None)
 
-    def _resolve(self, image):
-        """resolve(); with ``image`` (a top-down (H, W, 3) uint8 array) the threads also
-        convert their bands into it once they are shaded (Pipeline.image)."""
+    def _resolve(self, image, read_back):
+        """resolve(); with ``image`` the threads also read their bands back into it once
+        they are shaded, with ``read_back(rgba, image, first_band, band_step)``:
+        bands_to_image (Pipeline.image) or bands_to_rgba (Pipeline.image_rgba)."""
         queue, self._queue, fb = self._queue, [], self._fb
         self._geometry_of(queue)
         queue = [g for g in queue if g.kept]
         if not queue:
             self._apply_clear()
             if image is not None:
-                fb.to_image(image, by_rows=self._by_rows)
+                read_back(fb.rgba, image, 0, 1)
             return
         background, self._pending_clear = self._pending_clear, None
 
@@ -197,7 +210,7 @@ class Pipeline:
                                               owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
                                               first, step) for g in queue]
             if image is not None:
-                bands_to_image(fb.rgba, image, first, step)
+                read_back(fb.rgba, image, first, step)
             return won, shaded
 
         results = [bands(0, 1)] if n == 1 else [j.result() for j in

@@ -247,6 +247,18 @@ def bands_to_image(rgba, image, first_band, band_step):
 
 
 @njit(cache=True, nogil=True)
+def bands_to_rgba(rgba, out, first_band, band_step):
+    """The read-back of bands first_band, first_band + band_step, ... as the framebuffer
+    stores them: bottom-up RGBA8 words, the bytes glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE)
+    returns (a copy; the viewer uploads it to its window texture as it is)."""
+    height = rgba.shape[0]
+    n_bands, band_rows = band_layout(height)
+    for band in range(first_band, n_bands, band_step):
+        y0, y1 = band_rows_of(band, band_rows, height)
+        out[y0:y1] = rgba[y0:y1]
+
+
+@njit(cache=True, nogil=True)
 def mark_owners(ids, token0, offsets, owned, first_band, band_step):
     """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
     draw with token k that owns a pixel in bands first_band, first_band + band_step, ...

@@ -24,6 +24,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from softxenon.commands import save_png
 from softxenon.viewer import controls, overlay
 
@@ -106,6 +108,8 @@ def _sha(image) -> str:
 
 
 def _dump(path: Path, state, frame, shown, window, number, fps, scene):
+    from softxenon.viewer.window import top_down
+    frame, shown = np.ascontiguousarray(top_down(frame)), np.ascontiguousarray(top_down(shown))
     stem = str(path.with_suffix(""))
     save_png(frame, stem + ".frame.png")
     save_png(shown, stem + ".shown.png")
@@ -119,6 +123,8 @@ def _dump(path: Path, state, frame, shown, window, number, fps, scene):
 
 
 def _screenshot(frame, directory) -> Path:
+    from softxenon.viewer.window import top_down
+    frame = np.ascontiguousarray(top_down(frame))
     directory = Path(directory)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = directory / f"softxenon-{stamp}.png"
@@ -130,7 +136,6 @@ def _screenshot(frame, directory) -> Path:
 
 
 def _splash(state, text):
-    import numpy as np
     frame = np.zeros((max(state.height, 1), max(state.width, 1), 3), np.uint8)
     overlay.blend(frame, overlay.text_patch(text), 6, 6)
     return frame
@@ -161,11 +166,12 @@ def run(args) -> int:
 def _loop(args, scene, state, window, hook) -> int:
     from softxenon.render import Renderer
     from softxenon.scene import prepare
+    from softxenon.viewer.window import gl_rows, top_down
 
     print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
           file=sys.stderr, flush=True)
     controls.resize(state, *window.framebuffer_size())
-    window.show(_splash(state, "softxenon: loading the scene and compiling the shaders..."))
+    window.show(gl_rows(_splash(state, "softxenon: loading the scene and compiling the shaders...")))
     window.poll()
 
     renderer = Renderer()
@@ -200,7 +206,7 @@ def _loop(args, scene, state, window, hook) -> int:
         if frame is None or key != last_key or args.continuous:
             start = time.perf_counter()
             controls.apply_to_scene(state, scene, draws)
-            frame = renderer.render(scene, draws=draws)
+            frame = renderer.render_rgba(scene, draws=draws)  # bottom-up RGBA: uploaded as it is
             end = time.perf_counter()
             # continuous rendering: frame-to-frame time; otherwise the time this frame took
             rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
@@ -215,8 +221,15 @@ def _loop(args, scene, state, window, hook) -> int:
         text = (None if args.no_overlay else overlay.readout_text(state, fps), state.help_visible)
         dumped = state.to_dict() if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
-            shown = overlay.compose(frame, state, fps, readout=not args.no_overlay)
-            pixels = window.show(shown, readback=hook is not None)
+            shown = frame
+            if not args.no_overlay or state.help_visible:  # drawn on a copy: P saves the frame without
+                shown = frame.copy()
+                overlay.draw(top_down(shown), state, fps, readout=not args.no_overlay)
+            if hook is None:
+                window.present(shown)  # shown on the display thread while the next frame renders
+                pixels = None
+            else:
+                pixels = window.show(shown, readback=True)
             last_text, last_dumped = text, dumped
             if fps and rendered:
                 window.set_title(f"softxenon - {fps:.1f} fps - {state.shading}")

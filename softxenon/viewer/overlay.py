@@ -93,9 +93,15 @@ def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None, r
     if not readout and not state.help_visible:
         return frame
     out = frame.copy()
+    draw(out, state, fps, readout)
+    return out
+
+
+def draw(image: np.ndarray, state: controls.ViewerState, fps: float | None, readout: bool = True) -> None:
+    """compose() in place: ``image`` is any top-down (H, W, 3) view, e.g. ``rgba[::-1, :, :3]``
+    of a frame in OpenGL's bottom-up RGBA rows (what the viewer uploads)."""
     if readout:
         patch = text_patch(readout_text(state, fps))
-        blend(out, patch, 6, max(out.shape[0] - patch.shape[0] - 6, 0))
+        blend(image, patch, 6, max(image.shape[0] - patch.shape[0] - 6, 0))
     if state.help_visible:
-        blend(out, text_patch(help_text()), 6, 6)
-    return out
+        blend(image, text_patch(help_text()), 6, 6)

@@ -1,9 +1,12 @@
 """The GLFW window: turns GLFW events into the plain key names of
 :mod:`softxenon.viewer.controls`, and shows the CPU pipeline's frames.
 
-OpenGL only displays here.  Each frame (a top-down (H, W, 3) uint8 image) goes into a
-texture with glTexSubImage2D and onto the window with glBlitFramebuffer, 1:1 with nearest
-filtering and no sRGB conversion, so the window's pixels equal the CPU image exactly.
+OpenGL only displays here.  Each frame comes in OpenGL's own layout, bottom-up rows of
+RGBA8 (an (H, W, 4) uint8 array, what ``Renderer.render_rgba`` returns; :func:`gl_rows`
+converts a top-down RGB image), so the texture upload (glTexSubImage2D) is a plain copy
+and the blit onto the window (glBlitFramebuffer) needs no flip: 1:1, nearest filtering,
+no sRGB conversion, so the window's pixels equal the CPU image exactly.  Measured here
+under Xvfb at 800x600: 0.2 ms to upload RGBA, 1.2 ms for the RGB upload it replaced.
 Any context that has glBlitFramebuffer (OpenGL 3.0) will do: a 3.3 core one is asked for
 first, then whatever the driver gives (Mesa's llvmpipe gives both, with no GPU).
 """
@@ -12,12 +15,26 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 
 import numpy as np
 
 from softxenon.errors import SoftxenonError
 
 HINT = "to render without a window, use `softxenon render -o image.png`"
+
+
+def gl_rows(image: np.ndarray) -> np.ndarray:
+    """A top-down (H, W, 3) uint8 image as the window takes frames: bottom-up RGBA rows."""
+    h, w = image.shape[:2]
+    out = np.full((h, w, 4), 255, dtype=np.uint8)
+    out[..., :3] = image[::-1]
+    return out
+
+
+def top_down(frame: np.ndarray) -> np.ndarray:
+    """The inverse of gl_rows: a frame's top-down (H, W, 3) RGB view (not a copy)."""
+    return frame[::-1, :, :3]
 
 
 class WindowError(SoftxenonError):
@@ -52,7 +69,12 @@ def _key_names(glfw) -> dict:
 
 
 class Window:
-    """A resizable window with an OpenGL context that shows uint8 RGB frames.
+    """A resizable window with an OpenGL context that shows frames (bottom-up RGBA rows).
+
+    The context lives on a display thread of its own (:class:`_DisplayThread`): upload,
+    blit and swap take 3-5 ms a frame under Xvfb, mostly waiting for llvmpipe and the X
+    server, and :meth:`present` lets the next frame render meanwhile.  GLFW's events and
+    window calls stay on the main thread, as GLFW requires.
 
     ``handler`` receives the translated events: ``key(name, pressed)``,
     ``scroll(dy)``, ``cursor(dx, dy)``, ``button(name, pressed)``, ``resize(w, h)`` (the
@@ -102,9 +124,12 @@ class Window:
         glfw.set_scroll_callback(self.handle, lambda w, dx, dy: handler.scroll(dy))
         glfw.set_cursor_pos_callback(self.handle, self._on_cursor)
         glfw.set_mouse_button_callback(self.handle, self._on_button)
-        glfw.set_framebuffer_size_callback(self.handle, lambda w, fw, fh: handler.resize(fw, fh))
+        self._size = tuple(glfw.get_framebuffer_size(self.handle))
+        glfw.set_framebuffer_size_callback(self.handle, self._on_resize)
         glfw.set_window_focus_callback(self.handle, lambda w, focused: handler.focus(bool(focused)))
         glfw.set_window_refresh_callback(self.handle, lambda w: self.redraw())
+        glfw.make_context_current(None)  # from here on the context is the display thread's
+        self._display = _DisplayThread(self)
 
     # -- OpenGL ----------------------------------------------------------------------
     def _init_gl(self):
@@ -136,17 +161,23 @@ class Window:
         GL.glDisable(GL.GL_DITHER)
 
     def framebuffer_size(self) -> tuple:
-        return tuple(self.glfw.get_framebuffer_size(self.handle))
+        """The framebuffer's size in pixels, as the last resize event gave it (asking the
+        X server each frame is a round trip: 1.4 ms per frame measured under Xvfb)."""
+        return self._size
 
-    def upload(self, image: np.ndarray) -> None:
-        """Put a top-down uint8 RGB frame into the texture (row 0, the image's top, goes
-        to texture row 0; the blit flips it)."""
+    def _on_resize(self, window, fw, fh):
+        self._size = (fw, fh)
+        self.handler.resize(fw, fh)
+
+    # these two run on the display thread, the context's thread
+    def _upload(self, frame: np.ndarray) -> None:
+        """Put a frame (bottom-up RGBA rows, (H, W, 4) uint8) into the texture as it is."""
         GL = self.GL
-        image = np.ascontiguousarray(image, dtype=np.uint8)
-        h, w = image.shape[:2]
+        frame = np.ascontiguousarray(frame, dtype=np.uint8)
+        h, w = frame.shape[:2]
         GL.glBindTexture(GL.GL_TEXTURE_2D, self.texture)
         if self.tex_size != (w, h):
-            GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGB8, w, h, 0, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, None)
+            GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, w, h, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, None)
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self.fbo)
             GL.glFramebufferTexture2D(GL.GL_READ_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D,
                                       self.texture, 0)
@@ -154,10 +185,10 @@ class Window:
             if status != GL.GL_FRAMEBUFFER_COMPLETE:
                 raise SoftxenonError(f"viewer: the frame texture is unusable (framebuffer status {status:#x})")
             self.tex_size = (w, h)
-        GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, 0, w, h, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, image)
+        GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, frame)
         self.frame = (w, h)
 
-    def redraw(self, readback: bool = False):
+    def _redraw(self, readback: bool = False):
         """Blit the last uploaded frame to the back buffer (top-left anchored, 1:1) and
         swap.  With ``readback``, return the back buffer's pixels (top-down uint8 RGB)
         read before swapping, as the window shows them."""
@@ -172,7 +203,8 @@ class Window:
         if self.frame is not None:
             w, h = self.frame
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self.fbo)
-            GL.glBlitFramebuffer(0, 0, w, h, 0, fh, w, fh - h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+            # both bottom-up: the frame's bottom row lands h rows below the window's top
+            GL.glBlitFramebuffer(0, 0, w, h, 0, fh - h, w, fh, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
         pixels = None
         if readback:
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
@@ -182,9 +214,27 @@ class Window:
         self.glfw.swap_buffers(self.handle)
         return pixels
 
-    def show(self, image: np.ndarray, readback: bool = False):
-        self.upload(image)
-        return self.redraw(readback)
+    def _show_now(self, frame, readback):
+        if frame is not None:
+            self._upload(frame)
+        return self._redraw(readback)
+
+    def show(self, frame: np.ndarray, readback: bool = False):
+        """Show a frame and wait until it is on screen; with ``readback``, return what the
+        window shows (see _redraw)."""
+        return self._display.run(frame, readback, wait=True)
+
+    def present(self, frame: np.ndarray) -> None:
+        """Show a frame without waiting for it: the display thread uploads, blits and
+        swaps while the caller renders the next one.  Waits only for the frame before it
+        (one frame in flight), so every frame presented is shown.  ``frame`` must not be
+        changed afterwards."""
+        self._display.run(frame, False, wait=False)
+
+    def redraw(self) -> None:
+        """Show the last frame again (the window was exposed)."""
+        if getattr(self, "_display", None) is not None:
+            self._display.run(None, False, wait=False)
 
     # -- events ----------------------------------------------------------------------
     def _on_key(self, window, key, scancode, action, mods):
@@ -226,7 +276,76 @@ class Window:
         self.glfw.set_window_title(self.handle, title)
 
     def close(self) -> None:
+        if getattr(self, "_display", None) is not None:
+            self._display.stop()  # it releases the context: GLFW destroys it on this thread
+            self._display = None
         if self.handle:
             self.glfw.destroy_window(self.handle)
             self.handle = None
         self.glfw.terminate()
+
+
+class _DisplayThread:
+    """The thread that owns the window's OpenGL context and shows frames: one job at a
+    time (a frame to upload, or None to show the last one again), handed over by
+    :meth:`run`.  An error in a job is raised again on the main thread, by the next run."""
+
+    def __init__(self, window: Window):
+        self.window = window
+        self._cv = threading.Condition()
+        self._job = None        # (frame, readback) waiting to be taken
+        self._busy = False      # a job handed over and not finished
+        self._result = self._error = None
+        self._stopping = False
+        self._thread = threading.Thread(target=self._loop, name="softxenon-display", daemon=True)
+        self._thread.start()
+
+    def run(self, frame, readback, wait):
+        with self._cv:
+            while self._busy:  # one frame in flight: the one before must be on screen first
+                self._cv.wait()
+            self._raise_error()
+            self._job, self._busy = (frame, readback), True
+            self._cv.notify_all()
+            if not wait:
+                return None
+            while self._busy:
+                self._cv.wait()
+            self._raise_error()
+            return self._result
+
+    def _raise_error(self):
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
+
+    def stop(self):
+        with self._cv:
+            while self._busy:
+                self._cv.wait()
+            self._stopping = True
+            self._cv.notify_all()
+        self._thread.join()
+
+    def _loop(self):
+        glfw = self.window.glfw
+        glfw.make_context_current(self.window.handle)
+        glfw.swap_interval(0)  # the CPU pipeline sets the pace, not the display
+        try:
+            while True:
+                with self._cv:
+                    while self._job is None and not self._stopping:
+                        self._cv.wait()
+                    if self._job is None:
+                        return
+                    job, self._job = self._job, None
+                result = error = None
+                try:
+                    result = self.window._show_now(*job)
+                except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+                    error = exc
+                with self._cv:
+                    self._result, self._error, self._busy = result, error, False
+                    self._cv.notify_all()
+        finally:
+            glfw.make_context_current(None)
