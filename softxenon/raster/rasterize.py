@@ -376,7 +376,9 @@ def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
     return queued
 
 
-@njit_noalias(cache=True, forceinline=True, error_model="numpy")
+# "contract": multiply-adds fused (jit.py); the edge values stay exact, their products
+# being integers below 2**53
+@njit_noalias(cache=True, forceinline=True, error_model="numpy", fastmath={"contract"})
 def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at_x, at_y, weights, frag,
                           duvs, mipmapped):
     """Varyings (and uv derivatives, for a mipmapped texture) of queued fragments lo..hi,
