@@ -33,7 +33,33 @@ import struct
 if os.environ.get("SOFTXENON_NO_JIT") == "1":
     os.environ["NUMBA_DISABLE_JIT"] = "1"
 
+
+def _wide_vectors():
+    """On a CPU with AVX-512, let LLVM use its 512-bit registers: 8 float64 lanes per
+    instruction instead of 4.  LLVM's default tuning for such CPUs ("prefer-256-bit")
+    keeps loops at 256 bits, which suits code that only now and then has a loop to
+    vectorise; the shading loop is nothing but that, and is bound by the number of
+    instructions.  Measured on this machine (Emerald Rapids), alternating runs: the Xenon
+    shading pass on one thread, Phong 14.1 -> 12.3 ms and Gouraud 10.0 -> 8.1 ms (the
+    best of four).  numba reads the features once, when it is imported: this must run
+    first.  A NUMBA_CPU_FEATURES of your own wins; SOFTXENON_WIDE_VECTORS=0 turns it off."""
+    if "NUMBA_CPU_FEATURES" in os.environ or os.environ.get("SOFTXENON_WIDE_VECTORS") == "0":
+        return
+    try:
+        import llvmlite.binding as llvm
+        features = llvm.get_host_cpu_features()
+    except Exception:  # noqa: BLE001 - no feature list: numba's defaults
+        return
+    if features.get("avx512f"):
+        os.environ["NUMBA_CPU_FEATURES"] = features.flatten() + ",-prefer-256-bit"
+
+
+_wide_vectors()
+
 import numba  # noqa: E402
+
+if os.environ.get("NUMBA_CPU_FEATURES") and not numba.config.CPU_FEATURES:
+    numba.config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]  # numba was imported first
 
 import llvmlite.binding  # noqa: E402
 
