@@ -117,7 +117,9 @@ def texel_bytes(tex, level, x, y):
     """Texel (x, y) of a level as its three bytes (0..255, as floats); x and y must
     already be wrapped into the level.  The callers scale by 1 / 255 once, after
     filtering, not once per texel and channel."""
-    t = tex.texels[tex.offsets[level] + y * max(tex.widths[0] >> level, 1) + x]
+    # unsigned: the index is never negative, and numba then leaves out its check for a
+    # negative index (4 instructions per texel in the SIMD loop)
+    t = tex.texels[np.uint64(tex.offsets[np.uint64(level)] + y * max(tex.widths[0] >> level, 1) + x)]
     return float(t & 255), float((t >> 8) & 255), float(t >> 16)  # packed with no 4th byte
 
 
