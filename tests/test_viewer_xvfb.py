@@ -294,24 +294,28 @@ def xwd_rgb(display, window):
 @pytest.mark.slow
 def test_continuous_viewer_shows_its_frames(xvfb, tmp_path):
     """Without the hook, frames go to the display thread without waiting for it
-    (Window.present: the next frame renders while one is shown).  What the X server
-    shows must still be the CPU frame, exactly: read back with xwd, compared with a
-    headless render of the same (unchanged) view."""
+    (Window.present: it draws the readout and shows the frame while the next one
+    renders).  What the X server shows must still be the CPU frame, exactly, outside the
+    readout: read back with xwd, compared with a headless render of the same view."""
     if shutil.which("xwd") is None:
         pytest.skip("xwd not installed (apt-get install x11-apps)")
     from softxenon.render import render
     expected = render(None, size=(320, 240), shading="phong")  # also warms the shader cache
-    v = Viewer(xvfb, tmp_path, "--size", "320x240", "--continuous", "--no-overlay", hook=False)
+    v = Viewer(xvfb, tmp_path, "--size", "320x240", "--continuous", hook=False)
     try:
         # the title shows the frame rate once frames are coming
         window = v.xdotool("search", "--sync", "--name", "fps").split()[0]
+        readout = np.zeros(expected.shape[:2], bool)
+        readout[-100:, :240] = True  # the readout's box, bottom left (its text changes with the fps)
         for _ in range(20):  # the first frames may still be on their way
             shown = xwd_rgb(v.display, window)
-            if shown.shape == expected.shape and np.array_equal(shown, expected):
+            if shown.shape == expected.shape and np.array_equal(shown[~readout], expected[~readout]):
                 break
             time.sleep(0.25)
         assert shown.shape == expected.shape
-        assert np.array_equal(shown, expected), f"{np.count_nonzero((shown != expected).any(-1))} pixels differ"
+        differ = (shown != expected).any(-1)
+        assert not differ[~readout].any(), f"{np.count_nonzero(differ[~readout])} pixels differ"
+        assert differ[readout].mean() > 0.05, "no readout drawn"  # drawn by the display thread
         v.xdotool("key", "Escape")
         assert v.proc.wait(20) == 0
         assert "frames rendered" in v.stderr()

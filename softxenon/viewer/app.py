@@ -135,6 +135,17 @@ def _screenshot(frame, directory) -> Path:
     return save_png(frame, path)
 
 
+def _overlaid(frame, readout, help_visible):
+    """The frame (bottom-up RGBA) with the overlay's texts drawn on a copy (P saves the
+    frame without), or the frame itself when there is nothing to draw."""
+    if readout is None and not help_visible:
+        return frame
+    from softxenon.viewer.window import top_down
+    shown = frame.copy()
+    overlay.draw_texts(top_down(shown), readout, help_visible)
+    return shown
+
+
 def _splash(state, text):
     frame = np.zeros((max(state.height, 1), max(state.width, 1), 3), np.uint8)
     overlay.blend(frame, overlay.text_patch(text), 6, 6)
@@ -166,7 +177,7 @@ def run(args) -> int:
 def _loop(args, scene, state, window, hook) -> int:
     from softxenon.render import Renderer
     from softxenon.scene import prepare
-    from softxenon.viewer.window import gl_rows, top_down
+    from softxenon.viewer.window import gl_rows
 
     print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
           file=sys.stderr, flush=True)
@@ -221,14 +232,13 @@ def _loop(args, scene, state, window, hook) -> int:
         text = (None if args.no_overlay else overlay.readout_text(state, fps), state.help_visible)
         dumped = state.to_dict() if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
-            shown = frame
-            if not args.no_overlay or state.help_visible:  # drawn on a copy: P saves the frame without
-                shown = frame.copy()
-                overlay.draw(top_down(shown), state, fps, readout=not args.no_overlay)
             if hook is None:
-                window.present(shown)  # shown on the display thread while the next frame renders
+                # to the display thread, which draws the overlay and shows the frame while
+                # this thread renders the next one
+                window.present(frame, prepare=lambda f, text=text: _overlaid(f, *text))
                 pixels = None
             else:
+                shown = _overlaid(frame, *text)
                 pixels = window.show(shown, readback=True)
             last_text, last_dumped = text, dumped
             if fps and rendered:

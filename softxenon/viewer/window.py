@@ -214,9 +214,9 @@ class Window:
         self.glfw.swap_buffers(self.handle)
         return pixels
 
-    def _show_now(self, frame, readback):
+    def _show_now(self, frame, readback, prepare=None):
         if frame is not None:
-            self._upload(frame)
+            self._upload(frame if prepare is None else prepare(frame))
         return self._redraw(readback)
 
     def show(self, frame: np.ndarray, readback: bool = False):
@@ -224,12 +224,13 @@ class Window:
         window shows (see _redraw)."""
         return self._display.run(frame, readback, wait=True)
 
-    def present(self, frame: np.ndarray) -> None:
+    def present(self, frame: np.ndarray, prepare=None) -> None:
         """Show a frame without waiting for it: the display thread uploads, blits and
         swaps while the caller renders the next one.  Waits only for the frame before it
         (one frame in flight), so every frame presented is shown.  ``frame`` must not be
-        changed afterwards."""
-        self._display.run(frame, False, wait=False)
+        changed afterwards.  ``prepare(frame)``, if given, runs on the display thread
+        first and returns what to upload (the viewer's overlay, drawn on a copy)."""
+        self._display.run(frame, False, wait=False, prepare=prepare)
 
     def redraw(self) -> None:
         """Show the last frame again (the window was exposed)."""
@@ -300,12 +301,12 @@ class _DisplayThread:
         self._thread = threading.Thread(target=self._loop, name="softxenon-display", daemon=True)
         self._thread.start()
 
-    def run(self, frame, readback, wait):
+    def run(self, frame, readback, wait, prepare=None):
         with self._cv:
             while self._busy:  # one frame in flight: the one before must be on screen first
                 self._cv.wait()
             self._raise_error()
-            self._job, self._busy = (frame, readback), True
+            self._job, self._busy = (frame, readback, prepare), True
             self._cv.notify_all()
             if not wait:
                 return None
