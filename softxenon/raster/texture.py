@@ -119,7 +119,8 @@ def texel_bytes(tex, level, x, y):
     filtering, not once per texel and channel."""
     # unsigned: the index is never negative, and numba then leaves out its check for a
     # negative index (4 instructions per texel in the SIMD loop)
-    t = tex.texels[np.uint64(tex.offsets[np.uint64(level)] + y * max(tex.widths[0] >> level, 1) + x)]
+    w, _ = level_size(tex, level)
+    t = tex.texels[np.uint64(tex.offsets[np.uint64(level)] + y * w + x)]
     return float(t & 255), float((t >> 8) & 255), float(t >> 16)  # packed with no 4th byte
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from softxenon.commands import save_png
 from softxenon.viewer import controls, overlay
+from softxenon.viewer.window import gl_rows, top_down  # numpy only: GLFW loads when a Window opens
 
 STATE_FILE_ENV = "SOFTXENON_VIEWER_STATE_FILE"
 
@@ -109,9 +110,13 @@ def _sha(image) -> str:
     return hashlib.sha256(image.tobytes()).hexdigest()
 
 
+def _rgb(frame) -> np.ndarray:
+    """A frame (bottom-up RGBA rows) as the top-down RGB image a PNG holds."""
+    return np.ascontiguousarray(top_down(frame))
+
+
 def _dump(path: Path, state, frame, shown, window, number, fps, scene):
-    from softxenon.viewer.window import top_down
-    frame, shown = np.ascontiguousarray(top_down(frame)), np.ascontiguousarray(top_down(shown))
+    frame, shown = _rgb(frame), _rgb(shown)
     stem = str(path.with_suffix(""))
     save_png(frame, stem + ".frame.png")
     save_png(shown, stem + ".shown.png")
@@ -125,8 +130,7 @@ def _dump(path: Path, state, frame, shown, window, number, fps, scene):
 
 
 def _screenshot(frame, directory) -> Path:
-    from softxenon.viewer.window import top_down
-    frame = np.ascontiguousarray(top_down(frame))
+    frame = _rgb(frame)
     directory = Path(directory)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = directory / f"softxenon-{stamp}.png"
@@ -142,7 +146,6 @@ def _overlaid(frame, readout, help_visible):
     frame without), or the frame itself when there is nothing to draw."""
     if readout is None and not help_visible:
         return frame
-    from softxenon.viewer.window import top_down
     shown = frame.copy()
     overlay.draw_texts(top_down(shown), readout, help_visible)
     return shown
@@ -179,7 +182,6 @@ def run(args) -> int:
 def _loop(args, scene, state, window, hook) -> int:
     from softxenon.render import Renderer
     from softxenon.scene import prepare
-    from softxenon.viewer.window import gl_rows
 
     print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
           file=sys.stderr, flush=True)

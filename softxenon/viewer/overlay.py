@@ -93,19 +93,15 @@ def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None, r
     if not readout and not state.help_visible:
         return frame
     out = frame.copy()
-    draw(out, state, fps, readout)
+    draw_texts(out, readout_text(state, fps) if readout else None, state.help_visible)
     return out
 
 
-def draw(image: np.ndarray, state: controls.ViewerState, fps: float | None, readout: bool = True) -> None:
-    """compose() in place: ``image`` is any top-down (H, W, 3) view, e.g. ``rgba[::-1, :, :3]``
-    of a frame in OpenGL's bottom-up RGBA rows (what the viewer uploads)."""
-    draw_texts(image, readout_text(state, fps) if readout else None, state.help_visible)
-
-
 def draw_texts(image: np.ndarray, readout: str | None, help_visible: bool) -> None:
-    """draw() from the texts alone (the viewer's display thread draws them: it must not
-    read the state, which the main thread goes on changing)."""
+    """compose() in place, from the texts alone: ``image`` is any top-down (H, W, 3) view,
+    e.g. ``rgba[::-1, :, :3]`` of a frame in OpenGL's bottom-up RGBA rows (the viewer's
+    display thread draws them so; it must not read the state, which the main thread goes
+    on changing)."""
     if readout is not None:
         patch = text_patch(readout)
         blend(image, patch, 6, max(image.shape[0] - patch.shape[0] - 6, 0))

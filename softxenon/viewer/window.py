@@ -110,7 +110,6 @@ class Window:
             glfw.terminate()
             raise _fail(f"no usable OpenGL ({errors[-1] if errors else 'no context'})")
         glfw.make_context_current(self.handle)
-        glfw.swap_interval(0)  # the CPU pipeline sets the pace, not the display
         try:
             self._init_gl()
         except WindowError:
@@ -294,7 +293,7 @@ class _DisplayThread:
     def __init__(self, window: Window):
         self.window = window
         self._cv = threading.Condition()
-        self._job = None        # (frame, readback) waiting to be taken
+        self._job = None        # (frame, readback, prepare) waiting to be taken
         self._busy = False      # a job handed over and not finished
         self._result = self._error = None
         self._stopping = False
