@@ -366,6 +366,24 @@ def test_state_round_trips_through_json():
 
 # --- the overlay (Pillow only) -----------------------------------------------------------
 
+def test_overlay_blend_by_hand():
+    import numpy as np
+    from softxenon.viewer import overlay
+
+    # (patch * a + frame * (255 - a) + 127) // 255 per channel, cropped at the frame's edge,
+    # into a strided view (the viewer blends into rgba[::-1, :, :3])
+    rgba = np.full((4, 5, 4), 200, np.uint8)
+    patch = np.zeros((2, 3, 4), np.uint8)
+    patch[..., :3] = (10, 100, 255)
+    patch[..., 3] = [[0, 128, 255], [64, 255, 1]]
+    view = rgba[::-1, :, :3]
+    overlay.blend(view, patch, 3, 3)  # only the patch's top-left 1x2 lands (row 3, columns 3-4)
+    assert view[3, 3].tolist() == [200, 200, 200]  # alpha 0
+    assert view[3, 4].tolist() == [(10 * 128 + 200 * 127 + 127) // 255, (100 * 128 + 200 * 127 + 127) // 255,
+                                   (255 * 128 + 200 * 127 + 127) // 255]  # [105, 150, 228]
+    assert (rgba[1:] == 200).all() and (rgba[0, :3] == 200).all() and (rgba[..., 3] == 200).all()
+
+
 def test_overlay_readout_and_help():
     import numpy as np
     from softxenon.viewer import overlay

@@ -1,7 +1,8 @@
 """Text drawn over a frame: the readout (FPS, shading, the selected component, shininess)
 and the help screen.  Pillow draws each block of text once into a small RGBA patch (with a
 dark translucent box behind it); the patch is cached by its text and alpha-blended into
-a copy of the frame with numpy, so the CPU frame itself is never touched."""
+a copy of the frame (a small jitted loop: numpy's took 0.6 ms a frame of the display
+thread's time), so the CPU frame itself is never touched."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from softxenon.raster.jit import njit
 from softxenon.viewer import controls
 
 PAD = 4
@@ -51,10 +53,17 @@ def blend(frame: np.ndarray, patch: np.ndarray, x: int, y: int) -> None:
     x1, y1 = min(x + patch.shape[1], w), min(y + patch.shape[0], h)
     if x1 <= x0 or y1 <= y0:
         return
-    p = patch[y0 - y: y1 - y, x0 - x: x1 - x]
-    a = p[..., 3:4].astype(np.uint16)
-    region = frame[y0:y1, x0:x1].astype(np.uint16)
-    frame[y0:y1, x0:x1] = ((p[..., :3] * a + region * (255 - a) + 127) // 255).astype(np.uint8)
+    _blend_into(frame[y0:y1, x0:x1], patch[y0 - y: y1 - y, x0 - x: x1 - x])
+
+
+@njit(cache=True, nogil=True)
+def _blend_into(region, patch):
+    """region = (patch * a + region * (255 - a)) / 255, rounded, per channel."""
+    for y in range(region.shape[0]):
+        for x in range(region.shape[1]):
+            a = np.uint32(patch[y, x, 3])
+            for c in range(3):
+                region[y, x, c] = (patch[y, x, c] * a + region[y, x, c] * (255 - a) + 127) // 255
 
 
 def _rgb(v) -> str:

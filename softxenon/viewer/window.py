@@ -109,6 +109,7 @@ class Window:
         if not self.handle:
             glfw.terminate()
             raise _fail(f"no usable OpenGL ({errors[-1] if errors else 'no context'})")
+        self._title = title
         glfw.make_context_current(self.handle)
         try:
             self._init_gl()
@@ -197,10 +198,12 @@ class Window:
             return None
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, 0)
         GL.glViewport(0, 0, fw, fh)
-        GL.glClearColor(0.0, 0.0, 0.0, 1.0)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+        w, h = self.frame if self.frame is not None else (0, 0)
+        if w < fw or h < fh:  # black around a frame smaller than the window (a resize
+            # in flight); a frame that covers it needs no clear (0.7 ms of llvmpipe's time)
+            GL.glClearColor(0.0, 0.0, 0.0, 1.0)
+            GL.glClear(GL.GL_COLOR_BUFFER_BIT)
         if self.frame is not None:
-            w, h = self.frame
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self.fbo)
             # both bottom-up: the frame's bottom row lands h rows below the window's top
             GL.glBlitFramebuffer(0, 0, w, h, 0, fh - h, w, fh, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
@@ -273,7 +276,11 @@ class Window:
         return bool(self.glfw.window_should_close(self.handle))
 
     def set_title(self, title: str) -> None:
-        self.glfw.set_window_title(self.handle, title)
+        """Set the window's title; a title it already has costs nothing (setting it is a
+        round trip to the X server, 0.7 ms, and the viewer asks once a frame)."""
+        if title != self._title:
+            self.glfw.set_window_title(self.handle, title)
+            self._title = title
 
     def close(self) -> None:
         if getattr(self, "_display", None) is not None:
