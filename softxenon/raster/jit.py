@@ -22,13 +22,16 @@ Four tools for the shading loop (rasterize.shade_batch), which LLVM turns into S
   fast-math's other liberties, so NaN, inf and the order of sums stay as written).  GLSL
   allows this too, and GPUs do it.  The Phong shading loop went from 568 to 511
   instructions per 4 fragments; the Xenon shading pass 15.2 -> 12.5 ms on one thread.
-* ``float_bits`` / ``bits_float``: a float64's bits as an int64 and back (C's memcpy
-  trick), for the exponent/mantissa split of log2 and exp2 (glsl.pow), which libm would
-  otherwise do with a call per value that no SIMD loop can hold.
+* ``float_bits`` / ``bits_float`` (and ``float32_bits`` / ``bits_float32``): a float's
+  bits as an integer and back (C's memcpy trick), for the exponent/mantissa split of
+  log2 and exp2 (glsl.pow), which libm would otherwise do with a call per value that no
+  SIMD loop can hold.
 """
 
 import os
 import struct
+
+import numpy as np
 
 if os.environ.get("SOFTXENON_NO_JIT") == "1":
     os.environ["NUMBA_DISABLE_JIT"] = "1"
@@ -110,6 +113,8 @@ if JIT_ENABLED:
 
     float_bits = _bitcast(types.float64, types.int64)  # the bits of a float64, as an int64
     bits_float = _bitcast(types.int64, types.float64)  # the float64 whose bits are an int64
+    float32_bits = _bitcast(types.float32, types.int32)  # the same for a float32 and an int32
+    bits_float32 = _bitcast(types.int32, types.float32)
 else:  # plain Python: the same functions, without numba
     def njit_noalias(fn=None, **options):
         return njit(**options) if fn is None else njit(fn)
@@ -119,3 +124,9 @@ else:  # plain Python: the same functions, without numba
 
     def bits_float(b):
         return struct.unpack("<d", struct.pack("<q", int(b)))[0]
+
+    def float32_bits(x):
+        return np.int32(struct.unpack("<i", struct.pack("<f", float(x)))[0])
+
+    def bits_float32(b):
+        return np.float32(struct.unpack("<f", struct.pack("<i", int(b)))[0])

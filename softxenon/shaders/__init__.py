@@ -31,7 +31,8 @@ import numpy as np
 from softxenon import transforms
 from softxenon.errors import SoftxenonError
 
-# Everything a shader can read.  Vectors are tuples of 3 floats, matrices float64 arrays.
+# Everything a shader can read.  Vectors are tuples of 3 float32 (GLSL's vec3; see glsl.py)
+# and the shininess a float32; matrices are float64 arrays.
 Uniforms = namedtuple("Uniforms", [
     "model",           # 4x4: model -> world
     "mvp",             # 4x4: projection * view * model
@@ -50,7 +51,9 @@ Uniforms = namedtuple("Uniforms", [
 
 
 def _vec3(v):
-    return (float(v[0]), float(v[1]), float(v[2]))
+    # GLSL's vec3: float32; a value beyond float32's range becomes inf, as it would in GL
+    # (make_uniforms keeps numpy quiet about it)
+    return (np.float32(v[0]), np.float32(v[1]), np.float32(v[2]))
 
 
 _normal_matrices = {}  # model matrix bytes -> its normal matrix: a frame's draws repeat them
@@ -70,21 +73,22 @@ def make_uniforms(model, view, projection, camera_position, light, material, col
     """Uniforms for one draw.  ``light`` has position/ambient/diffuse/specular, ``material``
     ambient/diffuse/specular/shininess (softxenon.scene.Light and MaterialParams)."""
     model = np.ascontiguousarray(model, dtype=np.float64)
-    return Uniforms(
-        model=model,
-        mvp=np.ascontiguousarray(projection @ view @ model),
-        normal_matrix=_normal_matrix(model),
-        view_position=_vec3(camera_position),
-        light_position=_vec3(light.position),
-        light_ambient=_vec3(light.ambient),
-        light_diffuse=_vec3(light.diffuse),
-        light_specular=_vec3(light.specular),
-        ambient=_vec3(material.ambient),
-        diffuse=_vec3(material.diffuse),
-        specular=_vec3(material.specular),
-        shininess=float(material.shininess),
-        colour=_vec3(colour),
-    )
+    with np.errstate(over="ignore"):  # huge values: inf in float32, as in GL
+        return Uniforms(
+            model=model,
+            mvp=np.ascontiguousarray(projection @ view @ model),
+            normal_matrix=_normal_matrix(model),
+            view_position=_vec3(camera_position),
+            light_position=_vec3(light.position),
+            light_ambient=_vec3(light.ambient),
+            light_diffuse=_vec3(light.diffuse),
+            light_specular=_vec3(light.specular),
+            ambient=_vec3(material.ambient),
+            diffuse=_vec3(material.diffuse),
+            specular=_vec3(material.specular),
+            shininess=np.float32(material.shininess),
+            colour=_vec3(colour),
+        )
 
 
 @dataclass(frozen=True)

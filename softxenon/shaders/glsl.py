@@ -11,28 +11,39 @@ no data-dependent branch it cannot turn into a select: ``shader_function`` inlin
 helper and gives it IEEE division (x / 0 = inf, as in GLSL; numba's default raises, and
 a possible exception keeps the loop scalar).  ``x ** y`` with a non-constant y calls
 libm's pow per fragment; ``pow`` here is SIMD-friendly.
+
+Precision, as in GLSL: the varyings and the uniforms' vectors are float32 (GLSL's
+``float``), and these functions keep a float32 a float32: their constants are float32
+(``ZERO``, ``ONE``, ...).  A bare ``0.0`` in a shader is a float64 to numba and widens all
+it touches to float64: still right, only slower (float32 runs more lanes per instruction
+and divides and square-roots faster; the built-in Phong shading pass on one thread,
+14.0-15.5 -> 12.1-12.3 ms).  ``pow``, ``exp2`` and ``log2`` work in float32 whatever
+they are given.
 """
 
 import math
 
 import numpy as np
 
-from softxenon.raster.jit import bits_float, float_bits, njit, shader_function
+from softxenon.raster.jit import bits_float32, float32_bits, njit, shader_function
 from softxenon.raster.texture import texture  # noqa: F401  (re-exported: GLSL's texture())
 
 __all__ = ["njit", "shader_function", "texture", "vec3", "vec4", "add", "sub", "mul", "scale", "neg", "dot",
            "length", "normalize", "reflect", "clamp", "mix", "exp2", "log2", "pow", "mat4_mul", "mat3_mul",
-           "position_of", "uv_of", "normal_of"]
+           "position_of", "uv_of", "normal_of", "ZERO", "ONE", "TWO", "HALF"]
+
+float32 = np.float32
+ZERO, ONE, TWO, HALF = float32(0.0), float32(1.0), float32(2.0), float32(0.5)  # GLSL's 0.0, 1.0, ...
 
 
 @njit(cache=True, inline="always")
 def vec3(x, y, z):
-    return (float(x), float(y), float(z))
+    return (float32(x), float32(y), float32(z))
 
 
 @njit(cache=True, inline="always")
 def vec4(x, y, z, w):
-    return (float(x), float(y), float(z), float(w))
+    return (float32(x), float32(y), float32(z), float32(w))
 
 
 @njit(cache=True, inline="always")
@@ -74,15 +85,15 @@ def length(a):
 def normalize(a):
     n = length(a)
     if n == 0.0:
-        return (0.0, 0.0, 0.0)  # GLSL leaves this undefined; zero keeps images NaN-free
-    r = 1.0 / n  # one division, three multiplications
+        return (n, n, n)  # GLSL leaves this undefined; zero (n's own type) keeps images NaN-free
+    r = ONE / n  # one division, three multiplications
     return (a[0] * r, a[1] * r, a[2] * r)
 
 
 @njit(cache=True, inline="always")
 def reflect(i, n):
     """GLSL reflect(I, N) = I - 2 dot(N, I) N, for a unit N."""
-    return sub(i, scale(n, 2.0 * dot(n, i)))
+    return sub(i, scale(n, TWO * dot(n, i)))
 
 
 @njit(cache=True, inline="always")
@@ -98,45 +109,46 @@ def mix(a, b, t):
 # exp2, log2 and pow as polynomials on the float's bits, not libm calls: the same
 # formulas on every fragment, so the shading loop stays SIMD (rasterize.shade_batch).
 # GLSL defines pow(x, y) as exp2(y * log2(x)) and lets it be approximate (llvmpipe uses
-# polynomials too); these are within 1e-9 of libm, far below an 8-bit step.
-_LOG2_TERMS = tuple(2.0 / (k * math.log(2.0)) for k in (1, 3, 5, 7, 9))  # 2 atanh(z) / ln 2
-_EXP2_TERMS = tuple(math.log(2.0) ** k / math.factorial(k) for k in range(12))  # e^(f ln 2)
+# polynomials too); in float32, these are within 2e-5 (relative) of libm's float64 pow
+# of the same inputs (exponents up to 1000; tests/test_glsl.py), far below an 8-bit step.
+_LOG2_TERMS = tuple(float32(2.0 / (k * math.log(2.0))) for k in (1, 3, 5, 7))  # 2 atanh(z) / ln 2
+_EXP2_TERMS = tuple(float32(math.log(2.0) ** k / math.factorial(k)) for k in range(9))  # e^(f ln 2)
+_SQRT2 = float32(math.sqrt(2.0))
 
 
 @shader_function
 def log2(x):
-    """log2(x) for x > 0 (GLSL leaves x <= 0 undefined; here it is -1022 or NaN-free)."""
-    x = max(x, 2.2250738585072014e-308)  # the smallest normal float64: no denormal bits
-    bits = float_bits(x)
-    e = (bits >> 52) - 1023
-    m = bits_float((bits & 0xFFFFFFFFFFFFF) | 0x3FF0000000000000)  # mantissa in [1, 2)
-    if m > 1.4142135623730951:  # keep m in [sqrt(1/2), sqrt(2)): a short series
-        m *= 0.5
+    """log2(x) for x > 0 (GLSL leaves x <= 0 undefined; here it is -126 or NaN-free)."""
+    x = max(float32(x), float32(1.1754943508222875e-38))  # the smallest normal float32: no denormal bits
+    bits = float32_bits(x)
+    e = (bits >> 23) - 127
+    m = bits_float32(np.int32((bits & 0x7FFFFF) | 0x3F800000))  # mantissa in [1, 2)
+    if m > _SQRT2:  # keep m in [sqrt(1/2), sqrt(2)): a short series
+        m *= HALF
         e += 1
-    z = (m - 1.0) / (m + 1.0)  # log2(m) = 2 atanh(z) / ln 2, |z| <= 0.172
+    z = (m - ONE) / (m + ONE)  # log2(m) = 2 atanh(z) / ln 2, |z| <= 0.172
     z2 = z * z
-    c1, c3, c5, c7, c9 = _LOG2_TERMS
-    return e + z * (c1 + z2 * (c3 + z2 * (c5 + z2 * (c7 + z2 * c9))))
+    c1, c3, c5, c7 = _LOG2_TERMS
+    return float32(e) + z * (c1 + z2 * (c3 + z2 * (c5 + z2 * c7)))
 
 
 @shader_function
 def exp2(x):
     """2 ** x: 2 ** floor(x) from the exponent bits, 2 ** fraction by its Taylor series."""
-    x = min(max(x, -1022.0), 1023.0)  # beyond these float64 under- or overflows anyway
+    x = min(max(float32(x), float32(-126.0)), float32(127.0))  # beyond these float32 under- or overflows
     n = np.floor(x)
     f = x - n  # in [0, 1)
     t = _EXP2_TERMS
-    p = t[0] + f * (t[1] + f * (t[2] + f * (t[3] + f * (t[4] + f * (t[5] + f * (
-        t[6] + f * (t[7] + f * (t[8] + f * (t[9] + f * (t[10] + f * t[11]))))))))))
-    return p * bits_float((np.int64(n) + 1023) << 52)
+    p = t[0] + f * (t[1] + f * (t[2] + f * (t[3] + f * (t[4] + f * (t[5] + f * (t[6] + f * (t[7] + f * t[8])))))))
+    return p * bits_float32(np.int32((np.int32(n) + 127) << 23))
 
 
 @shader_function
 def pow(x, y):
     """GLSL pow(x, y) = exp2(y * log2(x)), for x > 0; 0 for x == 0 and y > 0."""
-    r = exp2(y * log2(x))
+    r = exp2(float32(y) * log2(x))
     if x <= 0.0:
-        r = 0.0 if y > 0.0 else 1.0
+        r = ZERO if y > 0.0 else ONE
     return r
 
 

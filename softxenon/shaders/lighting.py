@@ -5,11 +5,13 @@
     specular = Ls * Ks * max(R . V, 0) ^ shininess,   R = reflect(-L, N)
     colour   = ambient + diffuse + specular            (the shader multiplies by the texture)
 
-All in world space; L points from the surface to the point light, V to the camera.
+All in world space; L points from the surface to the point light, V to the camera.  In
+float32, as GLSL computes (the uniforms' vectors and the varyings are float32; ZERO is
+GLSL's 0.0, where numba would take a bare 0.0 for a float64 and widen everything).
 """
 
 from softxenon.raster.jit import shader_function
-from softxenon.shaders.glsl import add, dot, mul, neg, normalize, pow, reflect, scale, sub
+from softxenon.shaders.glsl import ZERO, add, dot, mul, neg, normalize, pow, reflect, scale, sub
 
 
 @shader_function
@@ -20,13 +22,13 @@ def ambient_term(u):
 @shader_function
 def diffuse_term(N, P, u):
     L = normalize(sub(u.light_position, P))
-    return scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), 0.0))
+    return scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), ZERO))
 
 
 @shader_function
 def phong_power(x, shininess):
     """max(x, 0) ^ shininess, GLSL's pow (glsl.pow: polynomials, so the loop stays SIMD)."""
-    return pow(max(x, 0.0), shininess)
+    return pow(max(x, ZERO), shininess)
 
 
 @shader_function
@@ -44,6 +46,6 @@ def illuminate(N, P, u):
     L = normalize(sub(u.light_position, P))
     V = normalize(sub(u.view_position, P))
     R = reflect(neg(L), N)
-    diffuse = scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), 0.0))
+    diffuse = scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), ZERO))
     specular = scale(mul(u.light_specular, u.specular), phong_power(dot(R, V), u.shininess))
     return add(add(ambient_term(u), diffuse), specular)
