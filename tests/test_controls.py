@@ -348,6 +348,12 @@ def test_apply_to_scene_updates_draws_in_place():
     assert lit.material.shininess == pytest.approx(96.0)
     assert lit.base_material.ambient == (0.1, 0.2, 0.3)
     assert close(marker.model[:3, 3], s.light_position) and s.light_position[0] > -3.0
+    edited = lit.material
+    c.apply_to_scene(s, scene, draws)  # nothing changed: the same material, not a new one
+    assert lit.material is edited
+    s.ambient_offset = (0.0, 0.0, 0.0)  # an edit undone: back to the object's own
+    c.apply_to_scene(s, scene, draws)
+    assert lit.material.ambient == (0.1, 0.2, 0.3) and lit.material.shininess == pytest.approx(96.0)
     assert close(marker.colour, (1.0, 0.9, 1.0)) and scene.light.diffuse == marker.colour
     assert scene.shading == "gouraud" and scene.size == (100, 50)
     c.resize(s, 0, 0)

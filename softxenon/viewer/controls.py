@@ -332,7 +332,7 @@ def apply_to_scene(state: ViewerState, scene, draws=None) -> None:
     """Write the state into ``scene`` (camera, light, shading, size) and, if given, into
     the prepared ``draws`` in place: the light marker's model matrix and colour, and every
     lit draw's material (from the material it had when first seen here, kept on the draw
-    as ``base_material``)."""
+    as ``base_material``; ``material_edits`` records the edits its material has)."""
     from softxenon import transforms
     from softxenon.scene import Camera, MaterialParams
 
@@ -346,6 +346,8 @@ def apply_to_scene(state: ViewerState, scene, draws=None) -> None:
         scene.size = (int(state.width), int(state.height))
     if draws is None:
         return
+    edits = (tuple(state.ambient_offset), tuple(state.diffuse_offset), tuple(state.specular_offset),
+             state.shininess_factor)
     for d in draws:
         if d.unlit:
             if d.name == "light":
@@ -355,12 +357,15 @@ def apply_to_scene(state: ViewerState, scene, draws=None) -> None:
         base = getattr(d, "base_material", None)
         if base is None:
             base = d.base_material = d.material
+        elif getattr(d, "material_edits", None) == edits:
+            continue  # this material already has these edits (the viewer calls this every frame)
         d.material = MaterialParams(
             ambient=edited_coefficient(base.ambient, state.ambient_offset),
             diffuse=edited_coefficient(base.diffuse, state.diffuse_offset),
             specular=edited_coefficient(base.specular, state.specular_offset),
             shininess=edited_shininess(base.shininess, state.shininess_factor),
         )
+        d.material_edits = edits
 
 
 def render_key(state: ViewerState) -> tuple:
