@@ -24,6 +24,7 @@ import importlib.util
 import sys
 from collections import namedtuple
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -51,9 +52,17 @@ Uniforms = namedtuple("Uniforms", [
 
 
 def _vec3(v):
-    # GLSL's vec3: float32; a value beyond float32's range becomes inf, as it would in GL
-    # (make_uniforms keeps numpy quiet about it)
-    return (np.float32(v[0]), np.float32(v[1]), np.float32(v[2]))
+    try:
+        return _float32_vec3(v)
+    except TypeError:  # unhashable (an array): by value
+        return _float32_vec3(tuple(float(c) for c in v))
+
+
+@lru_cache(maxsize=4096)  # a frame's draws share the light's and the camera's vectors
+def _float32_vec3(v):
+    """GLSL's vec3: float32.  A value beyond float32's range becomes inf, as in GL."""
+    with np.errstate(over="ignore"):
+        return (np.float32(v[0]), np.float32(v[1]), np.float32(v[2]))
 
 
 _normal_matrices = {}  # model matrix bytes -> its normal matrix: a frame's draws repeat them
@@ -73,22 +82,21 @@ def make_uniforms(model, view, projection, camera_position, light, material, col
     """Uniforms for one draw.  ``light`` has position/ambient/diffuse/specular, ``material``
     ambient/diffuse/specular/shininess (softxenon.scene.Light and MaterialParams)."""
     model = np.ascontiguousarray(model, dtype=np.float64)
-    with np.errstate(over="ignore"):  # huge values: inf in float32, as in GL
-        return Uniforms(
-            model=model,
-            mvp=np.ascontiguousarray(projection @ view @ model),
-            normal_matrix=_normal_matrix(model),
-            view_position=_vec3(camera_position),
-            light_position=_vec3(light.position),
-            light_ambient=_vec3(light.ambient),
-            light_diffuse=_vec3(light.diffuse),
-            light_specular=_vec3(light.specular),
-            ambient=_vec3(material.ambient),
-            diffuse=_vec3(material.diffuse),
-            specular=_vec3(material.specular),
-            shininess=np.float32(material.shininess),
-            colour=_vec3(colour),
-        )
+    return Uniforms(
+        model=model,
+        mvp=np.ascontiguousarray(projection @ view @ model),
+        normal_matrix=_normal_matrix(model),
+        view_position=_vec3(camera_position),
+        light_position=_vec3(light.position),
+        light_ambient=_vec3(light.ambient),
+        light_diffuse=_vec3(light.diffuse),
+        light_specular=_vec3(light.specular),
+        ambient=_vec3(material.ambient),
+        diffuse=_vec3(material.diffuse),
+        specular=_vec3(material.specular),
+        shininess=_vec3((material.shininess,) * 3)[0],  # cached like the vectors
+        colour=_vec3(colour),
+    )
 
 
 @dataclass(frozen=True)
