@@ -141,16 +141,6 @@ def _screenshot(frame, directory) -> Path:
     return save_png(frame, path)
 
 
-def _overlaid(frame, readout, help_visible):
-    """The frame (bottom-up RGBA) with the overlay's texts drawn on a copy (P saves the
-    frame without), or the frame itself when there is nothing to draw."""
-    if readout is None and not help_visible:
-        return frame
-    shown = frame.copy()
-    overlay.draw_texts(top_down(shown), readout, help_visible)
-    return shown
-
-
 def _splash(state, text):
     frame = np.zeros((max(state.height, 1), max(state.width, 1), 3), np.uint8)
     overlay.blend(frame, overlay.text_patch(text), 6, 6)
@@ -239,10 +229,10 @@ def _loop(args, scene, state, window, hook) -> int:
             if hook is None:
                 # to the display thread, which draws the overlay and shows the frame while
                 # this thread renders the next one
-                window.present(frame, prepare=lambda f, text=text: _overlaid(f, *text))
+                window.present(frame, prepare=lambda f, text=text: overlay.overlaid(f, *text))
                 pixels = None
             else:
-                shown = _overlaid(frame, *text)
+                shown = overlay.overlaid(frame, *text)
                 pixels = window.show(shown, readback=True)
             last_text, last_dumped = text, dumped
             if fps and rendered:

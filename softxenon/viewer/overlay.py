@@ -12,6 +12,7 @@ import numpy as np
 
 from softxenon.raster.jit import njit
 from softxenon.viewer import controls
+from softxenon.viewer.window import top_down  # numpy only: no GLFW
 
 PAD = 4
 LINE = 13  # pixels per line
@@ -95,19 +96,20 @@ def help_text() -> str:
     return "\n".join(["Controls (the course report's scheme)"] + [f"{k}\t{v}" for k, v in controls.HELP])
 
 
-def compose(frame: np.ndarray, state: controls.ViewerState, fps: float | None, readout: bool = True) -> np.ndarray:
-    """``frame`` with the readout in the bottom-left corner (the bundled scene's light
-    marker sits top-left) and, when it is on, the help screen in the top-left: a copy,
-    or ``frame`` itself when there is nothing to draw."""
-    if not readout and not state.help_visible:
+def overlaid(frame: np.ndarray, readout: str | None, help_visible: bool) -> np.ndarray:
+    """A window frame (bottom-up RGBA rows) with the readout in the bottom-left corner (the
+    bundled scene's light marker sits top-left) and, when it is on, the help screen in the
+    top-left: drawn on a copy (P saves the frame without), or ``frame`` itself when there
+    is nothing to draw."""
+    if readout is None and not help_visible:
         return frame
-    out = frame.copy()
-    draw_texts(out, readout_text(state, fps) if readout else None, state.help_visible)
-    return out
+    shown = frame.copy()
+    draw_texts(top_down(shown), readout, help_visible)
+    return shown
 
 
 def draw_texts(image: np.ndarray, readout: str | None, help_visible: bool) -> None:
-    """compose() in place, from the texts alone: ``image`` is any top-down (H, W, 3) view,
+    """The texts drawn in place: ``image`` is any top-down (H, W, 3) view,
     e.g. ``rgba[::-1, :, :3]`` of a frame in OpenGL's bottom-up RGBA rows (the viewer's
     display thread draws them so; it must not read the state, which the main thread goes
     on changing)."""
