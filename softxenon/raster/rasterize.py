@@ -202,17 +202,25 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
             z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
             tag = base | t
             step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
+            # the pixel loop takes the edge functions in float64: still exact (integers
+            # below 2**53, see conventions.GUARD_BAND), and a float multiply is one
+            # instruction where an int64 one is three
+            fs0, fs1, fs2 = float(step0), float(step1), float(step2)
+            fb0, fb1 = float(bias0), float(bias1)
             for py in range(py0, py1 + 1):
                 lo, hi = row_span(row0, row1, row2, step0, step1, step2, px1 - px0 + 1)
                 drow = depth[py, px0 + lo:px0 + hi]  # views from the span's start: indexed
                 irow = ids[py, px0 + lo:px0 + hi]    # from 0, no negative-index case to check
+                f0 = float(row0) + fs0 * lo
+                f1 = float(row1) + fs1 * lo
+                f2 = float(row2) + fs2 * lo
                 for dx in range(hi - lo):
-                    e0 = row0 + step0 * (lo + dx)
-                    e1 = row1 + step1 * (lo + dx)
-                    e2 = row2 + step2 * (lo + dx)
-                    if (e0 | e1 | e2) >= 0:  # all three signs clear: inside
-                        l0 = (e0 - bias0) * inv_area
-                        l1 = (e1 - bias1) * inv_area
+                    e0 = f0 + fs0 * dx
+                    e1 = f1 + fs1 * dx
+                    e2 = f2 + fs2 * dx
+                    if (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0):  # inside
+                        l0 = (e0 - fb0) * inv_area
+                        l1 = (e1 - fb1) * inv_area
                         zf = np.float32(l0 * z0 + l1 * z1 + (1.0 - l0 - l1) * z2)
                         if zf < drow[dx]:  # GL_LESS
                             drow[dx] = zf
@@ -368,12 +376,14 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
 @njit(cache=True, forceinline=True)
 def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
     """Append the pixels of one row (from column px0) whose tag is ``tag`` to the queue;
-    without a branch (every pixel is written, the count moves on for the ones that match)."""
+    without a branch (every pixel is written, the count moves on for the ones that match).
+    The count is unsigned: a signed index costs a negative-index fix-up per store."""
+    q = np.uint64(queued)
     for dx in range(ids_row.shape[0]):
-        at_x[queued] = px0 + dx
-        at_y[queued] = py
-        queued += ids_row[dx] == tag
-    return queued
+        at_x[q] = px0 + dx
+        at_y[q] = py
+        q += np.uint64(ids_row[dx] == tag)
+    return np.int64(q)
 
 
 # "contract": multiply-adds fused (jit.py); the edge values stay exact, their products
@@ -439,6 +449,7 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
 @njit(cache=True, nogil=True)
 def write_colours(out, at_y, at_x, n, rgba):
     """The shaded batch back into the framebuffer: fragment i to pixel (at_x[i], at_y[i]),
-    one RGBA8 word each."""
+    one RGBA8 word each.  The pixels are in the framebuffer (queue_pixels listed them), so
+    their indices go in unsigned: no negative-index fix-up per store."""
     for i in range(n):
-        rgba[at_y[i], at_x[i]] = out[i]
+        rgba[np.uint64(at_y[i]), np.uint64(at_x[i])] = out[i]
