@@ -324,7 +324,9 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     duvs = np.zeros((4, room), dtype=np.float64)   # and uv derivatives (mipmaps only)
     at_x = np.empty(room, dtype=np.int64)          # and pixels
     at_y = np.empty(room, dtype=np.int64)
-    weights = np.empty((3, room), dtype=np.float64)  # perspective-correct barycentrics
+    # perspective-correct barycentrics, worked out in float64 and kept as float32: the
+    # varyings (float32) are then interpolated 16 at a time (AVX-512), as a GPU does it
+    weights = np.empty((3, room), dtype=np.float32)
     out = np.empty(room, dtype=np.uint32)          # the RGBA8 colours shade_batch returns
     queued = 0
     shaded = 0
