@@ -206,7 +206,9 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
             # below 2**53, see conventions.GUARD_BAND), and a float multiply is one
             # instruction where an int64 one is three
             fs0, fs1, fs2 = float(step0), float(step1), float(step2)
-            fb0, fb1 = float(bias0), float(bias1)
+            # z = l0 z0 + l1 z1 + l2 z2 is linear in x: along a row it is zr + zs * dx
+            c0, c1 = (z0 - z2) * inv_area, (z1 - z2) * inv_area
+            zs = fs0 * c0 + fs1 * c1
             for py in range(py0, py1 + 1):
                 lo, hi = row_span(row0, row1, row2, step0, step1, step2, px1 - px0 + 1)
                 drow = depth[py, px0 + lo:px0 + hi]  # views from the span's start: indexed
@@ -214,14 +216,13 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
                 f0 = float(row0) + fs0 * lo
                 f1 = float(row1) + fs1 * lo
                 f2 = float(row2) + fs2 * lo
+                zr = z2 + (f0 - bias0) * c0 + (f1 - bias1) * c1  # the bias is not in l0, l1
                 for dx in range(hi - lo):
                     e0 = f0 + fs0 * dx
                     e1 = f1 + fs1 * dx
                     e2 = f2 + fs2 * dx
                     if (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0):  # inside
-                        l0 = (e0 - fb0) * inv_area
-                        l1 = (e1 - fb1) * inv_area
-                        zf = np.float32(l0 * z0 + l1 * z1 + (1.0 - l0 - l1) * z2)
+                        zf = np.float32(zr + zs * dx)
                         if zf < drow[dx]:  # GL_LESS
                             drow[dx] = zf
                             irow[dx] = tag
