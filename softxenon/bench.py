@@ -22,8 +22,12 @@ Outside the table (selected by ``--case`` like the rest):
     sphere once on the CPU; for comparison, the 1k-triangle sphere (the process's baseline:
     Python, numpy, numba, kernels) and the 1M sphere through OpenGL.
 
-The viewer's frame rate is not measured here: ``softxenon view`` shows it in its title
-and overlay and prints the mean fps when it closes.
+``viewer``
+    the viewer's frame rate on the bundled Xenon scene, blit included: a fresh
+    ``softxenon view --continuous --frames 300`` with Phong, then with Gouraud, and the
+    mean fps it prints when it closes (its first frame, which loads the kernels, is not
+    counted).  It needs an X display: ``$DISPLAY``, or else a private Xvfb that the bench
+    starts for the measurement and stops afterwards; with neither it says so and skips.
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ import json
 import math
 import os
 import platform
+import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -154,7 +160,7 @@ def all_cases(scale: float = 1.0) -> list[Case]:
     return cases
 
 
-EXTRAS = ("startup_warm", "startup_cold", "memory_1m")
+EXTRAS = ("startup_warm", "startup_cold", "memory_1m", "viewer")
 
 
 # --- measuring -----------------------------------------------------------------------------
@@ -237,6 +243,74 @@ def peak_memory(which: str, size, triangles: int = 1_000_000) -> dict:
     return dict(peak_mb=float(proc.stdout.strip().splitlines()[-1]))
 
 
+VIEWER_FRAMES = 300  # frames per viewer run (about 3-6 s at the frame rates seen here)
+# the line `softxenon view` prints on exit (viewer/app.py)
+_VIEWER_SUMMARY = re.compile(r"(\d+) frames rendered, ([0-9.]+) fps \(\d+ ms per frame, last size (\d+x\d+), (\w+)\)")
+
+
+def parse_viewer_summary(text: str) -> dict | None:
+    """The viewer's exit line as numbers, or None when there is none."""
+    found = _VIEWER_SUMMARY.findall(text)
+    if not found:
+        return None
+    frames, fps, size, shading = found[-1]
+    return dict(frames=int(frames), fps=float(fps), size=size, shading=shading)
+
+
+def _start_xvfb():
+    """A private Xvfb on a free display number: (display, process), or (None, reason)."""
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        return None, "no DISPLAY and no Xvfb"
+    for n in range(90, 190):
+        if Path(f"/tmp/.X{n}-lock").exists() or Path(f"/tmp/.X11-unix/X{n}").exists():
+            continue  # taken
+        proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 10.0
+        while proc.poll() is None and time.monotonic() < deadline:
+            if Path(f"/tmp/.X11-unix/X{n}").exists():
+                return f":{n}", proc
+            time.sleep(0.05)
+        proc.kill()
+        proc.wait()
+    return None, "Xvfb did not start"
+
+
+def time_viewer(frames: int = VIEWER_FRAMES) -> dict:
+    """The viewer's mean frame rate on the bundled Xenon scene, Phong and Gouraud, each in
+    a fresh process, on $DISPLAY or on an Xvfb started for it."""
+    display, how, xvfb = os.environ.get("DISPLAY"), "DISPLAY", None
+    if not display:
+        display, xvfb = _start_xvfb()
+        if display is None:
+            return dict(skipped=xvfb)
+        how = f"Xvfb {display}, started for this run"
+    try:
+        out = dict(display=how)
+        env = dict(os.environ, DISPLAY=display)
+        for shading in ("phong", "gouraud"):
+            cmd = _softxenon_cmd("view", "--continuous", "--frames", str(frames), "--shading", shading)
+            try:
+                proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+            except subprocess.TimeoutExpired:
+                out[shading] = dict(error="no exit within 300 s")
+                continue
+            summary = parse_viewer_summary(proc.stderr)
+            if proc.returncode != 0 or summary is None:
+                out[shading] = dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
+            else:
+                out[shading] = summary
+        return out
+    finally:
+        if xvfb is not None:
+            xvfb.terminate()
+            try:
+                xvfb.wait(5)
+            except subprocess.TimeoutExpired:
+                xvfb.kill()
+
+
 # --- the command --------------------------------------------------------------------------------
 
 def configure(parser):
@@ -296,8 +370,30 @@ def format_table(result) -> str:
             e = mem[which]
             out.append(f"peak RSS of a fresh process, {label}, {mem['size']}: "
                        + (f"{e['peak_mb']:.0f} MB" if "peak_mb" in e else f"failed: {e['error']}"))
-    out.append("viewer frame rate: run `softxenon view` (title and overlay show fps; the mean is printed on exit)")
+    if "viewer" in extra:
+        out.append(format_viewer(extra["viewer"], result["cases"]))
     return "\n".join(out)
+
+
+def format_viewer(v, cases) -> str:
+    if "skipped" in v:
+        return (f"viewer frame rate: not measured ({v['skipped']}); "
+                f"`softxenon view --continuous --frames {VIEWER_FRAMES}` prints it")
+    lines = [f"viewer, bundled Xenon scene, every frame rendered and shown ({v['display']}):"]
+    gl = {r["name"]: r.get("gl_ms") for r in cases}
+    for shading in ("phong", "gouraud"):
+        e = v.get(shading)
+        if e is None:
+            continue
+        if "error" in e:
+            lines.append(f"  {shading}: failed: {e['error']}")
+            continue
+        line = f"  {shading}: {e['fps']:.1f} fps ({e['frames']} frames at {e['size']}, blit included)"
+        if gl.get(f"xenon_{shading}"):
+            ms = gl[f"xenon_{shading}"]
+            line += f"; llvmpipe draws this scene in {ms:.1f} ms ({1000.0 / ms:.0f} fps, without a window)"
+        lines.append(line)
+    return "\n".join(lines)
 
 
 def run(args) -> int:
@@ -363,6 +459,8 @@ def run(args) -> int:
             if gl is not None or "renderer" in result["gl"] or not chosen:
                 mem["gl_1m"] = peak_memory("gl", size)
             result["extra"][e] = mem
+        elif e == "viewer":
+            result["extra"][e] = time_viewer()
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     result["machine"]["load_after"] = f"{load[0]:.2f}"
     if args.json:

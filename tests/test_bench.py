@@ -68,3 +68,47 @@ def test_bench_without_gl_prints_the_cpu_column_alone(monkeypatch, capsys):
     assert main(["bench", "--case", "sphere_1k_640", "--frames", "1", "--size-scale", "0.1", "--json"]) == 0
     [row] = json.loads(capsys.readouterr().out)["cases"]
     assert row["cpu_ms"] > 0 and "gl_ms" not in row and "ratio" not in row
+
+
+# --- the viewer's frame rate ---------------------------------------------------------------
+
+def test_viewer_summary_line_is_parsed():
+    text = ("softxenon: viewer on llvmpipe ...; press H for help\n"
+            "softxenon: 300 frames rendered, 62.3 fps (16 ms per frame, last size 800x600, phong)\n")
+    assert bench.parse_viewer_summary(text) == dict(frames=300, fps=62.3, size="800x600", shading="phong")
+    assert bench.parse_viewer_summary("softxenon: cannot open the viewer window: no display") is None
+
+
+def test_bench_viewer_without_a_display_says_so(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.setattr(bench.shutil, "which", lambda name: None)  # no Xvfb either
+    assert main(["bench", "--case", "viewer", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["extra"] == {"viewer": {"skipped": "no DISPLAY and no Xvfb"}}
+    assert main(["bench", "--case", "viewer"]) == 0
+    assert "viewer frame rate: not measured (no DISPLAY and no Xvfb)" in capsys.readouterr().out
+
+
+def test_viewer_line_puts_llvmpipe_beside_it():
+    v = {"display": "DISPLAY", "phong": dict(frames=300, fps=62.5, size="800x600", shading="phong"),
+         "gouraud": dict(error="exit status 1")}
+    text = bench.format_viewer(v, [{"name": "xenon_phong", "gl_ms": 25.0}])
+    assert "phong: 62.5 fps (300 frames at 800x600, blit included); llvmpipe draws this scene in 25.0 ms (40 fps" in text
+    assert "gouraud: failed: exit status 1" in text
+
+
+@pytest.mark.xvfb
+def test_bench_viewer_starts_and_stops_its_own_xvfb(monkeypatch):
+    import shutil
+    if shutil.which("Xvfb") is None:
+        if os.environ.get("CI"):
+            pytest.fail("CI must have Xvfb")
+        pytest.skip("Xvfb not installed (apt-get install xvfb)")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    before = set(os.listdir("/tmp/.X11-unix")) if os.path.isdir("/tmp/.X11-unix") else set()
+    v = bench.time_viewer(frames=12)
+    assert v["display"].startswith("Xvfb :") and v["display"].endswith("started for this run")
+    for shading in ("phong", "gouraud"):
+        assert v[shading]["frames"] == 12 and v[shading]["size"] == "800x600", v[shading]
+        assert v[shading]["shading"] == shading and v[shading]["fps"] > 0
+    display = v["display"].split()[1]
+    assert f"X{display[1:]}" not in set(os.listdir("/tmp/.X11-unix")) - before  # stopped again
