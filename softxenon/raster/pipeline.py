@@ -96,7 +96,9 @@ class Pipeline:
         self._queue = []     # _Geometry of the draws waiting for resolve()
         self._token = 0      # numbers the draws: a triangle's tag is token << 32 | index
         self.threads = max(1, threads or int(os.environ.get("SOFTXENON_THREADS", 0)) or os.cpu_count() or 1)
-        self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="softxenon-raster") if self.threads > 1 else None
+        # the calling thread takes a share itself (_in_parallel): the pool has one thread fewer
+        self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="softxenon-raster") \
+            if self.threads > 1 else None
 
     @property
     def framebuffer(self) -> Framebuffer:
@@ -213,8 +215,7 @@ class Pipeline:
                 read_back(fb.rgba, image, first, step)
             return won, shaded
 
-        results = [bands(0, 1)] if n == 1 else [j.result() for j in
-                                                [self._pool.submit(bands, k, n) for k in range(n)]]
+        results = [bands(0, 1)] if n == 1 else self._in_parallel([(bands, k, n) for k in range(n)])
         for i, g in enumerate(queue):
             g.stats.depth_passed = sum(r[0][i] for r in results)
             g.stats.fragments = sum(r[1][i] for r in results)
@@ -244,8 +245,7 @@ class Pipeline:
         def run(share):
             for g in share:
                 self._geometry(g, *g.inputs, split=False)  # no nested jobs on the pool
-        for j in [self._pool.submit(run, share) for share in shares]:
-            j.result()
+        self._in_parallel([(run, share) for share in shares])
 
     def _geometry(self, g, buf, nv, vertices, indices, cull, split=True):
         n, t = vertices.shape[0], indices.shape[0] // 3
@@ -299,5 +299,19 @@ class Pipeline:
             job(0, n)
             return
         cuts = np.linspace(0, n, self.threads + 1).astype(np.int64)
-        for j in [self._pool.submit(job, int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]:
-            j.result()
+        self._in_parallel([(job, int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])])
+
+    def _in_parallel(self, calls):
+        """Run calls [(fn, *args), ...], one per thread, and return their results in order.
+        The first runs on this thread while the pool runs the others: this thread is
+        already running and holds the GIL, where waking a pool thread takes 0.1-0.7 ms."""
+        jobs = [self._pool.submit(*call) for call in calls[1:]]
+        try:
+            first = calls[0][0](*calls[0][1:])
+        finally:  # the others use the same buffers: they end before anything else runs
+            for j in jobs:
+                try:
+                    j.result()
+                except BaseException:  # noqa: BLE001 - raised below, with the results
+                    pass
+        return [first] + [j.result() for j in jobs]
