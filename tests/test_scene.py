@@ -161,3 +161,21 @@ def test_each_part_carries_only_the_vertices_it_uses(tmp_path):
     cache = ResourceCache()  # the viewer re-prepares with one cache: compacted once, reused
     again = prepare(scene_from_obj(tmp_path / "two.obj"), cache)[0]
     assert prepare(scene_from_obj(tmp_path / "two.obj"), cache)[0].vertices is again.vertices
+
+
+def test_look_at_is_glm_lookat():
+    """Hand-worked: eye (0, 0, 5) looking at the origin, y up: the view is a translation by
+    -5 along z; from (5, 0, 0) the world's -x axis becomes the view's z axis."""
+    assert np.allclose(transforms.look_at((0, 0, 5), (0, 0, 0), (0, 1, 0)),
+                       [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -5], [0, 0, 0, 1]])
+    m = transforms.look_at((5, 0, 0), (0, 0, 0), (0, 1, 0))
+    assert np.allclose(m @ [0, 0, 0, 1], [0, 0, -5, 1])      # the target is straight ahead
+    assert np.allclose(m[:3, :3] @ [1, 0, 0], [0, 0, 1])     # +x (towards the eye) is view +z
+    assert np.allclose(m[:3, :3] @ [0, 0, 1], [-1, 0, 0])    # world +z is on the camera's left
+
+
+def test_cross3_is_the_cross_product():
+    rng = np.random.default_rng(3)
+    for a, b in rng.normal(size=(20, 2, 3)):
+        assert np.allclose(transforms.cross3(a, b), np.cross(a, b), rtol=0, atol=1e-12)
+    assert transforms.cross3((1, 0, 0), (0, 1, 0)).tolist() == [0.0, 0.0, 1.0]
