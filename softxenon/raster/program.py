@@ -3,8 +3,8 @@
 The stages that call shaders, ``vertex.run_vertex_shader`` and ``rasterize.draw_triangles``
 (through ``rasterize.shade_batch``), are templates: they call the names ``vertex_shader``
 and ``fragment_shader``.  :func:`link` writes a small module that imports the program's
-two functions under those names, defines ``varyings_of`` for the program's number of
-varyings, carries a copy of the templates, and compiles it with numba's on-disk cache.
+two functions under those names, defines ``varyings_of`` and ``interpolate_varyings``
+for the program's number of varyings, carries a copy of the templates, and compiles it with numba's on-disk cache.
 The shaders are compiled with the loops (no indirect call per fragment) and a second
 run of softxenon loads the machine code from disk instead of compiling again.
 
@@ -76,6 +76,10 @@ def module_source(program) -> str:
                  ("njit_noalias(cache=True, nogil=True)", rasterize.draw_triangles)]
     body = "\n\n".join(f"@{deco}\n" + inspect.getsource(t) for deco, t in templates)
     columns = ", ".join(f"frag[{k}, i]" for k in range(program.varyings))
+    loads = "\n".join(f"    a{k}, b{k}, c{k} = varyings[i0, {k}], varyings[i1, {k}], varyings[i2, {k}]"
+                      for k in range(program.varyings)) or "    pass"
+    stores = "\n".join(f"        frag[{k}, i] = w0 * a{k} + w1 * b{k} + w2 * c{k}"
+                       for k in range(program.varyings)) or "        pass"
     return f'''"""Shader program {program.name!r}, linked by softxenon.raster.program: do not edit."""
 from softxenon.raster.vertex import *  # noqa: F401,F403  the stage modules' helpers
 from softxenon.raster.rasterize import *  # noqa: F401,F403
@@ -93,6 +97,19 @@ fragment_shader = njit(**SHADER_OPTIONS)(getattr(_fragment_source, "py_func", _f
 def varyings_of(frag, i):
     """Fragment i's {program.varyings} varyings, as the tuple the fragment shader reads."""
     return ({columns},)
+
+
+# noalias: the weights, the varyings and the queue are separate arrays
+@njit_noalias(cache=True, **SHADER_OPTIONS)
+def interpolate_varyings(weights, varyings, i0, i1, i2, frag, lo, hi):
+    """frag[k, i] = the weights of fragment i (lo <= i < hi) applied to varying k of the
+    triangle's vertices i0, i1, i2: one loop with the program's {program.varyings} varyings
+    written out in it, run 16 fragments at a time (a loop per varying paid for
+    {program.varyings} loop set-ups per triangle, most triangles having 10-30 fragments)."""
+{loads}
+    for i in range(lo, hi):
+        w0, w1, w2 = weights[0, i], weights[1, i], weights[2, i]
+{stores}
 
 
 {body}

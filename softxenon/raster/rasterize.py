@@ -64,6 +64,7 @@ SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row
 
 fragment_shader = None  # bound to the program's fragment shader by program.link()
 varyings_of = None      # bound by program.link(): (frag[0, i], ..., frag[V - 1, i])
+interpolate_varyings = None  # bound by program.link(): frag[k, i] from the weights, k < V
 
 
 @njit(cache=True, inline="always")
@@ -315,9 +316,11 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
     # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:
     # no write races, and the image is the same whatever the number of threads.
-    # Each triangle: the pixels it won in pass 1 are listed (queue_pixels), interpolated
-    # (interpolate_fragments), and queued; every BATCH fragments, shade_batch runs the
-    # shader and write_colours puts the colours in the framebuffer.
+    # Each triangle: the pixels it won in pass 1 are listed (queue_pixels), their
+    # perspective-correct weights and uv derivatives worked out (interpolate_fragments)
+    # and their varyings interpolated (interpolate_varyings), and they are queued; every
+    # BATCH fragments, shade_batch runs the shader and write_colours puts the colours in
+    # the framebuffer.
     n_bands, band_rows = band_layout(height)
     base = token << 32
     room = BATCH + width  # a row always fits after a flush
@@ -359,6 +362,8 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                 if queued + n > room:  # full: shade what is queued
                     interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                           at_x, at_y, weights, frag, duvs, mipmapped)
+                    interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
+                                         np.uint64(first), np.uint64(queued))
                     shade_batch(frag, duvs, queued, u, tex, out)
                     write_colours(out, at_y, at_x, queued, rgba)
                     shaded += queued
@@ -366,6 +371,8 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                 queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, at_x, at_y, queued)
             interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                   at_x, at_y, weights, frag, duvs, mipmapped)
+            interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
+                                 np.uint64(first), np.uint64(queued))
             if queued >= BATCH:
                 shade_batch(frag, duvs, queued, u, tex, out)
                 write_colours(out, at_y, at_x, queued, rgba)
@@ -394,9 +401,9 @@ def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
 @njit_noalias(cache=True, forceinline=True, error_model="numpy", fastmath={"contract"})
 def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at_x, at_y, weights, frag,
                           duvs, mipmapped):
-    """Varyings (and uv derivatives, for a mipmapped texture) of queued fragments lo..hi,
-    all of triangle t: loops over the fragments with no branch, which LLVM runs 4-8 at a
-    time.  (px0, py0) is the pixel the edge functions are taken at.  noalias: its arrays
+    """Perspective-correct weights (and uv derivatives, for a mipmapped texture) of queued
+    fragments lo..hi, all of triangle t (interpolate_varyings then takes the varyings from
+    the weights): loops over the fragments with no branch, which LLVM runs 8 at a time.  (px0, py0) is the pixel the edge functions are taken at.  noalias: its arrays
     never overlap; the loop counters are unsigned, so no index can be negative."""
     lo, hi = np.uint64(lo), np.uint64(hi)
     i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
@@ -420,10 +427,6 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
         weights[0, i] = q0 * s
         weights[1, i] = q1 * s
         weights[2, i] = q2 * s
-    for k in range(np.uint64(varyings.shape[1])):
-        v0, v1, v2 = varyings[i0, k], varyings[i1, k], varyings[i2, k]
-        for i in range(lo, hi):
-            frag[k, i] = weights[0, i] * v0 + weights[1, i] * v1 + weights[2, i] * v2
     if mipmapped:
         # uv derivatives across the 2x2 quad each pixel belongs to, as a GPU takes them
         # (the quad's other pixels need not be covered)
