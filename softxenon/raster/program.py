@@ -4,7 +4,8 @@ The stages that call shaders, ``vertex.run_vertex_shader`` and ``rasterize.draw_
 (through ``rasterize.shade_batch``), are templates: they call the names ``vertex_shader``
 and ``fragment_shader``.  :func:`link` writes a small module that imports the program's
 two functions under those names, defines ``varyings_of`` and ``interpolate_varyings``
-for the program's number of varyings, carries a copy of the templates, and compiles it with numba's on-disk cache.
+for the program's number of varyings, carries a copy of the templates, and compiles it
+with numba's on-disk cache.
 The shaders are compiled with the loops (no indirect call per fragment) and a second
 run of softxenon loads the machine code from disk instead of compiling again.
 

@@ -9,9 +9,10 @@ It runs in two passes over each draw's triangles, so that no hidden fragment is 
    (``draw_token << 32 | triangle``) in the framebuffer's ``ids`` buffer.
 2. ``draw_triangles`` (shading): walks the same triangles again, skipping those that own
    no pixel (``mark_owners`` runs between the passes), lists the pixels whose tag is the
-   triangle's own (``queue_pixels``), interpolates their varyings
-   (``interpolate_fragments``) and, 256 fragments at a time, runs the fragment shader over
-   them (``shade_batch``) and writes the colours (``write_colours``): once per visible pixel.
+   triangle's own (``queue_pixels``), interpolates their varyings (the weights in
+   ``interpolate_fragments``, then ``interpolate_varyings``) and, 256 fragments at a time,
+   runs the fragment shader over them (``shade_batch``) and writes the colours
+   (``write_colours``): once per visible pixel.
 
 The loops over pixels and fragments are written so that LLVM compiles them to SIMD code
 (4-8 pixels per instruction): no branch it cannot turn into a select, counters from 0 or
@@ -361,7 +362,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                 row2 += b2 * SUBPIXEL
                 if queued + n > room:  # full: shade what is queued
                     interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
-                                          at_x, at_y, weights, frag, duvs, mipmapped)
+                                          at_x, at_y, weights, duvs, mipmapped)
                     interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
                                          np.uint64(first), np.uint64(queued))
                     shade_batch(frag, duvs, queued, u, tex, out)
@@ -370,7 +371,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                     queued = first = 0
                 queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, at_x, at_y, queued)
             interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
-                                  at_x, at_y, weights, frag, duvs, mipmapped)
+                                  at_x, at_y, weights, duvs, mipmapped)
             interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
                                  np.uint64(first), np.uint64(queued))
             if queued >= BATCH:
@@ -399,12 +400,13 @@ def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
 # "contract": multiply-adds fused (jit.py); the edge values stay exact, their products
 # being integers below 2**53
 @njit_noalias(cache=True, forceinline=True, error_model="numpy", fastmath={"contract"})
-def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at_x, at_y, weights, frag,
-                          duvs, mipmapped):
+def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at_x, at_y, weights, duvs,
+                          mipmapped):
     """Perspective-correct weights (and uv derivatives, for a mipmapped texture) of queued
-    fragments lo..hi, all of triangle t (interpolate_varyings then takes the varyings from
-    the weights): loops over the fragments with no branch, which LLVM runs 8 at a time.  (px0, py0) is the pixel the edge functions are taken at.  noalias: its arrays
-    never overlap; the loop counters are unsigned, so no index can be negative."""
+    fragments lo..hi, all of triangle t (interpolate_varyings then applies the weights to
+    the varyings): loops over the fragments with no branch, which LLVM runs 8 at a time.
+    (px0, py0) is the pixel the edge functions are taken at.  noalias: its arrays never
+    overlap; the loop counters are unsigned, so no index can be negative."""
     lo, hi = np.uint64(lo), np.uint64(hi)
     i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
     a0, b0, a1, b1, a2, b2, e00, e10, e20 = edge_functions(win_xy, vid, t, px0, py0)
