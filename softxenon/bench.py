@@ -114,17 +114,17 @@ def _draw(name, vertices, indices):
                 material=MaterialParams(**_MATERIAL), texture=_checker_texture(), filter="nearest")
 
 
-def sphere_case(triangles):
+def sphere_case(triangles, shading="phong"):
     def build(size):
         vertices, indices = uv_sphere(triangles)
-        return _sphere_scene(size), [_draw("sphere", vertices, indices)]
+        return _sphere_scene(size).with_options(shading=shading), [_draw("sphere", vertices, indices)]
     return build
 
 
-def overdraw_case(size, layers=OVERDRAW_LAYERS):
-    """``layers`` textured Phong quads, each covering the whole screen, drawn back to
-    front (every one passes the depth test: every pixel is shaded ``layers`` times)."""
-    scene = _sphere_scene(size)
+def overdraw_case(size, layers=OVERDRAW_LAYERS, shading="phong"):
+    """``layers`` textured quads, each covering the whole screen, drawn back to front
+    (every one passes the depth test: every pixel is shaded ``layers`` times)."""
+    scene = _sphere_scene(size).with_options(shading=shading)
     aspect = size[0] / size[1]
     t = math.tan(math.radians(scene.camera.fov) / 2.0)
     draws = []
@@ -151,12 +151,15 @@ def all_cases(scale: float = 1.0) -> list[Case]:
         return (max(1, int(round(wh[0] * scale))), max(1, int(round(wh[1] * scale))))
     cases = [Case(f"xenon_{s}", sz((800, 600)), xenon_case(s), f"bundled Xenon scene, {s}")
              for s in ("phong", "gouraud")]
-    for tname, tris in SPHERE_TRIANGLES.items():
-        for sname, size in SPHERE_SIZES.items():
-            cases.append(Case(f"sphere_{tname}_{sname}", sz(size), sphere_case(tris),
-                              f"UV sphere ~{tname} triangles, Phong, checker nearest"))
-    cases.append(Case(f"overdraw{OVERDRAW_LAYERS}_1280", sz((1280, 720)), overdraw_case,
-                      f"{OVERDRAW_LAYERS} full-screen textured Phong quads, back to front"))
+    # the ratio target holds in both shadings: the spheres and the quads in Gouraud too
+    for shading, suffix in (("phong", ""), ("gouraud", "_gouraud")):
+        for tname, tris in SPHERE_TRIANGLES.items():
+            for sname, size in SPHERE_SIZES.items():
+                cases.append(Case(f"sphere_{tname}_{sname}{suffix}", sz(size), sphere_case(tris, shading),
+                                  f"UV sphere ~{tname} triangles, {shading}, checker nearest"))
+        cases.append(Case(f"overdraw{OVERDRAW_LAYERS}_1280{suffix}", sz((1280, 720)),
+                          lambda size, shading=shading: overdraw_case(size, shading=shading),
+                          f"{OVERDRAW_LAYERS} full-screen textured {shading} quads, back to front"))
     return cases
 
 
@@ -318,14 +321,19 @@ def configure(parser):
     parser.add_argument("--frames", type=int, default=5, metavar="N",
                         help="timed frames per renderer and case, after one warm-up frame (default 5)")
     parser.add_argument("--case", action="append", default=None, metavar="NAME",
-                        help="run only the cases whose name contains NAME (repeatable); "
+                        help="run only the cases whose name contains NAME, or the one case named NAME "
+                             "(repeatable); "
                              "'--case list' lists them")
     parser.add_argument("--size-scale", type=float, default=1.0, metavar="F",
                         help="multiply every case's image size by F (default 1.0; e.g. 0.25 for a quick run)")
 
 
-def _selected(name, filters):
-    return not filters or any(f.lower() in name.lower() for f in filters)
+def _selected(name, filters, names=()):
+    """Whether --case picks this case: a filter that is some case's whole name picks that
+    case alone (``sphere_1k_640``, not also ``sphere_1k_640_gouraud``), any other the
+    cases whose name contains it."""
+    return not filters or any(f.lower() == name.lower() if f.lower() in names else f.lower() in name.lower()
+                              for f in filters)
 
 
 def _fmt(v, spec):
@@ -333,16 +341,16 @@ def _fmt(v, spec):
 
 
 def format_table(result) -> str:
-    rows = [("case", "size", "triangles", "cpu ms", "gl ms", "cpu/gl")]
+    rows = [("case", "size", "shading", "triangles", "cpu ms", "gl ms", "cpu/gl")]
     for r in result["cases"]:
-        rows.append((r["name"], r["size"], str(r["triangles"]), _fmt(r["cpu_ms"], ".1f"),
+        rows.append((r["name"], r["size"], r.get("shading", "-"), str(r["triangles"]), _fmt(r["cpu_ms"], ".1f"),
                      _fmt(r.get("gl_ms"), ".1f"), _fmt(r.get("ratio"), ".2f")))
     if not any("gl_ms" in r for r in result["cases"]):
-        rows = [row[:4] for row in rows]  # no OpenGL: the CPU column alone
+        rows = [row[:5] for row in rows]  # no OpenGL: the CPU column alone
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = []
     for j, row in enumerate(rows):
-        lines.append("  ".join(c.ljust(widths[i]) if i < 2 else c.rjust(widths[i]) for i, c in enumerate(row)))
+        lines.append("  ".join(c.ljust(widths[i]) if i < 3 else c.rjust(widths[i]) for i, c in enumerate(row)))
         if j == 0:
             lines.append("  ".join("-" * w for w in widths))
     out = [f"softxenon bench: median of {result['frames']} interleaved frames after warm-up; "
@@ -405,13 +413,15 @@ def run(args) -> int:
         raise SoftxenonError("--size-scale must be positive")
     cases = all_cases(args.size_scale)
     if args.case and [c.lower() for c in args.case] == ["list"]:
+        width = max(len(c.name) for c in cases)
         for c in cases:
-            print(f"{c.name:18s} {c.size[0]}x{c.size[1]:<6d} {c.description}")
+            print(f"{c.name:{width}s}  {f'{c.size[0]}x{c.size[1]}':9s} {c.description}")
         for e in EXTRAS:
             print(e)
         return 0
-    chosen = [c for c in cases if _selected(c.name, args.case)]
-    extras = [e for e in EXTRAS if _selected(e, args.case)]
+    names = {c.name.lower() for c in cases} | set(EXTRAS)
+    chosen = [c for c in cases if _selected(c.name, args.case, names)]
+    extras = [e for e in EXTRAS if _selected(e, args.case, names)]
     if not chosen and not extras:
         raise SoftxenonError(f"no case matches {' '.join(args.case)} (try --case list)")
 

@@ -30,6 +30,25 @@ def test_case_names_are_unique_and_cover_the_brief():
     assert len(names) == len(set(names))
     for n in ("xenon_phong", "xenon_gouraud", "sphere_1k_640", "sphere_1m_1280", "overdraw8_1280"):
         assert n in names
+        if not n.startswith("xenon"):  # the ratio target holds in both shadings
+            assert f"{n}_gouraud" in names
+
+
+def test_case_filter_takes_a_whole_name_alone():
+    names = {c.name for c in bench.all_cases()}
+    assert bench._selected("sphere_1k_640", ["sphere_1k_640"], names)
+    assert not bench._selected("sphere_1k_640_gouraud", ["sphere_1k_640"], names)  # a whole name: that case
+    assert bench._selected("sphere_1k_640_gouraud", ["sphere_1k"], names)          # a part: every match
+    assert bench._selected("sphere_1k_640", ["SPHERE_1K"], names)
+    assert bench._selected("viewer", [], names)
+
+
+def test_gouraud_cases_light_per_vertex():
+    cases = {c.name: c for c in bench.all_cases(0.1)}
+    for name in ("sphere_1k_640", "overdraw8_1280"):
+        scene, _ = cases[name].build(cases[name].size)
+        scene_g, _ = cases[f"{name}_gouraud"].build(cases[name].size)
+        assert (scene.shading, scene_g.shading) == ("phong", "gouraud")
 
 
 @pytest.mark.gl
