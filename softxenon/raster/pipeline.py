@@ -85,6 +85,7 @@ class _Geometry:
     varyings: np.ndarray = None
     starts: np.ndarray = None  # the triangles of each row band (rasterize.bin_triangles)
     lists: np.ndarray = None
+    extent: np.ndarray = None  # (x0, y0, x1, y1) around all its triangles' boxes
 
 
 class Pipeline:
@@ -200,13 +201,17 @@ class Pipeline:
             offsets[g.token - token0 + 1] = g.kept
         offsets = np.cumsum(offsets)
         owned = self._frame.get("owned", n * offsets[-1], (), np.uint8)[:n * offsets[-1]].reshape(n, -1)
+        # the box around every triangle of the frame: no pixel outside holds one of its tags
+        extent = np.array([min(int(g.extent[0]) for g in queue), min(int(g.extent[1]) for g in queue),
+                           max(int(g.extent[2]) for g in queue), max(int(g.extent[3]) for g in queue)],
+                          dtype=np.int64)
 
         def bands(first, step):
             if background is not None:
                 clear_bands(fb.rgba, fb.depth, background, DEPTH_CLEAR, first, step)
             won = [rasterize_depth(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z, g.bbox, fb.depth,
                                    fb.ids, g.token, first, step) for g in queue]
-            mark_owners(fb.ids, token0, offsets, owned[first], first, step)
+            mark_owners(fb.ids, token0, offsets, owned[first], extent, first, step)
             shaded = [g.linked.draw_triangles(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_iw, g.bbox,
                                               g.varyings, g.uniforms, g.texture, fb.rgba, fb.ids, g.token,
                                               owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
@@ -278,10 +283,11 @@ class Pipeline:
         # binning: each row band's list of triangles
         g.starts = buf.get("starts", BANDS + 1, (), np.int64)
         g.lists = buf.get("lists", g.kept + 2 * BANDS, (), np.int32)
-        needed = bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
+        g.extent = buf.get("extent", 4, (), np.int64)
+        needed = bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists, g.extent)
         if needed > g.lists.shape[0]:
             g.lists = buf.get("lists", needed, (), np.int32)
-            bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists)
+            bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists, g.extent)
 
     def _vertex_stage(self, linked, vertices, uniforms, clip, var, split=True):
         """Vertices are independent: big meshes are cut into one slice per thread."""

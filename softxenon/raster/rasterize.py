@@ -150,17 +150,24 @@ def band_rows_of(band, band_rows, height):
 
 
 @njit(cache=True, nogil=True)
-def bin_triangles(kept, bbox, height, starts, lists):
+def bin_triangles(kept, bbox, height, starts, lists, extent):
     """Sort triangles into the row bands their boxes touch, keeping submission order (a
     counting sort): band b's triangles are lists[starts[b]:starts[b + 1]], so a band's
     raster loop visits only its own.  Returns the number of entries needed; when that is
-    more than ``lists`` holds, nothing is written to it and the caller grows it."""
+    more than ``lists`` holds, nothing is written to it and the caller grows it.  Also
+    ``extent`` = (x0, y0, x1, y1), the box around all the boxes (mark_owners looks no
+    further)."""
     n_bands, band_rows = band_layout(height)
     for b in range(n_bands + 1):
         starts[b] = 0
+    extent[0], extent[1], extent[2], extent[3] = 2**31 - 1, 2**31 - 1, -1, -1
     for t in range(kept):
         for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
             starts[b + 1] += 1
+        extent[0] = min(extent[0], bbox[t, 0])
+        extent[1] = min(extent[1], bbox[t, 1])
+        extent[2] = max(extent[2], bbox[t, 2])
+        extent[3] = max(extent[3], bbox[t, 3])
     for b in range(n_bands):
         starts[b + 1] += starts[b]
     total = starts[n_bands]
@@ -270,20 +277,23 @@ def bands_to_rgba(rgba, out, first_band, band_step):
 
 
 @njit(cache=True, nogil=True)
-def mark_owners(ids, token0, offsets, owned, first_band, band_step):
+def mark_owners(ids, token0, offsets, owned, extent, first_band, band_step):
     """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
     draw with token k that owns a pixel in bands first_band, first_band + band_step, ...
-    (tags of older frames have smaller tokens and are ignored).  Clears ``owned`` first:
-    the pipeline reuses it from frame to frame."""
+    (tags of older frames have smaller tokens and are ignored).  Only the pixels inside
+    ``extent`` = (x0, y0, x1, y1), the box around the frame's triangles, can hold one of
+    this frame's tags: the rest is not read.  Clears ``owned`` first: the pipeline reuses
+    it from frame to frame."""
     owned[:] = 0
     height = ids.shape[0]
     n_bands, band_rows = band_layout(height)
     n_tokens = offsets.shape[0] - 1
+    x0, x1 = max(extent[0], 0), min(extent[2] + 1, ids.shape[1])
     for band in range(first_band, n_bands, band_step):
         y0, y1 = band_rows_of(band, band_rows, height)
-        for y in range(y0, y1):
+        for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
             last = -1
-            for x in range(ids.shape[1]):
+            for x in range(x0, x1):
                 tag = ids[y, x]
                 if tag == last:  # runs of one triangle's pixels: marked once
                     continue
