@@ -260,24 +260,33 @@ def parse_viewer_summary(text: str) -> dict | None:
     return dict(frames=int(frames), fps=float(fps), size=size, shading=shading)
 
 
-def _start_xvfb():
-    """A private Xvfb on a free display number: (display, process), or (None, reason)."""
+def start_xvfb(*extra, attempts: int = 5):
+    """A private Xvfb on a free display number (with ``extra`` server arguments):
+    (display, process), or (None, why not).  The viewer's Xvfb tests use it too."""
     xvfb = shutil.which("Xvfb")
     if xvfb is None:
         return None, "no DISPLAY and no Xvfb"
-    for n in range(90, 190):
-        if Path(f"/tmp/.X{n}-lock").exists() or Path(f"/tmp/.X11-unix/X{n}").exists():
-            continue  # taken
-        proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+    free = (n for n in range(90, 200)
+            if not Path(f"/tmp/.X{n}-lock").exists() and not Path(f"/tmp/.X11-unix/X{n}").exists())
+    for _, n in zip(range(attempts), free):  # another process may take the same number
+        proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp", *extra],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 10.0
         while proc.poll() is None and time.monotonic() < deadline:
             if Path(f"/tmp/.X11-unix/X{n}").exists():
                 return f":{n}", proc
             time.sleep(0.05)
+        stop_xvfb(proc)
+    return None, "could not start Xvfb on a free display"
+
+
+def stop_xvfb(proc):
+    proc.terminate()
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
         proc.kill()
-        proc.wait()
-    return None, "Xvfb did not start"
+        proc.wait(5)
 
 
 def time_viewer(frames: int = VIEWER_FRAMES) -> dict:
@@ -285,7 +294,7 @@ def time_viewer(frames: int = VIEWER_FRAMES) -> dict:
     a fresh process, on $DISPLAY or on an Xvfb started for it."""
     display, how, xvfb = os.environ.get("DISPLAY"), "DISPLAY", None
     if not display:
-        display, xvfb = _start_xvfb()
+        display, xvfb = start_xvfb()
         if display is None:
             return dict(skipped=xvfb)
         how = f"Xvfb {display}, started for this run"
@@ -307,11 +316,7 @@ def time_viewer(frames: int = VIEWER_FRAMES) -> dict:
         return out
     finally:
         if xvfb is not None:
-            xvfb.terminate()
-            try:
-                xvfb.wait(5)
-            except subprocess.TimeoutExpired:
-                xvfb.kill()
+            stop_xvfb(xvfb)
 
 
 # --- the command --------------------------------------------------------------------------------

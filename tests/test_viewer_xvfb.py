@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from softxenon import bench
+
 ROOT = Path(__file__).resolve().parent.parent
 KEYCODE_KP_1 = "87"
 
@@ -60,35 +62,17 @@ def test_unreachable_display_is_one_clear_line():
 
 # --- under Xvfb --------------------------------------------------------------------------
 
-def _free_displays():
-    for n in range(91, 200):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            yield n
-
-
 def _start_xvfb(*extra):
     missing = [b for b in ("Xvfb", "xdotool") if shutil.which(b) is None]
     if missing:
         pytest.skip(f"{' and '.join(missing)} not installed (apt-get install xvfb xdotool)")
-    for attempt, n in zip(range(5), _free_displays()):  # another run may take the same number
-        proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp", *extra],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 10
-        while not os.path.exists(f"/tmp/.X11-unix/X{n}") and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
-        if proc.poll() is None and os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            return proc, f":{n}"
-        _stop(proc)
-    pytest.fail("could not start Xvfb on a free display")
+    display, proc = bench.start_xvfb(*extra)
+    if display is None:
+        pytest.fail(proc)
+    return proc, display
 
 
-def _stop(proc):
-    proc.terminate()
-    try:
-        proc.wait(5)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(5)
+_stop = bench.stop_xvfb
 
 
 @pytest.fixture
