@@ -319,6 +319,30 @@ def time_viewer(frames: int = VIEWER_FRAMES) -> dict:
             stop_xvfb(xvfb)
 
 
+def cpu_model() -> str:
+    """The processor's marketing name (Linux's /proc/cpuinfo), else what platform says."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def llvmpipe_vector_width(renderer: str) -> int:
+    """The SIMD width llvmpipe compiles for: what its GL_RENDERER says ("llvmpipe (LLVM
+    15.0.6, 256 bits)"), else LP_NATIVE_VECTOR_WIDTH, else Mesa's default (the CPU's
+    widest vectors, capped at 256 bits)."""
+    said = re.search(r"(\d+) bits", renderer)
+    if said:
+        return int(said.group(1))
+    if os.environ.get("LP_NATIVE_VECTOR_WIDTH", "").isdigit():
+        return int(os.environ["LP_NATIVE_VECTOR_WIDTH"])
+    from softxenon.raster.target import host_vector_bits
+    return min(host_vector_bits(), 256)
+
+
 # --- the command --------------------------------------------------------------------------------
 
 def configure(parser):
@@ -358,9 +382,13 @@ def format_table(result) -> str:
         lines.append("  ".join(c.ljust(widths[i]) if i < 3 else c.rjust(widths[i]) for i, c in enumerate(row)))
         if j == 0:
             lines.append("  ".join("-" * w for w in widths))
+    m = result["machine"]
+    kernels = m["kernels"]
     out = [f"softxenon bench: median of {result['frames']} interleaved frames after warm-up; "
-           f"{result['machine']['cpus']} CPUs, load {result['machine']['load_before']}; "
-           f"GL: {result['gl'].get('renderer', 'unavailable')}"]
+           f"{m['cpus']} CPUs, load {m['load_before']}",
+           f"CPU: {m['cpu_model']}; kernels compiled for {kernels['isa']} (LLVM CPU {kernels['cpu_name']})",
+           f"GL: {result['gl'].get('renderer', 'unavailable')}"
+           + (f", {result['gl']['vector_width']}-bit vectors" if result["gl"].get("vector_width") else "")]
     if result["gl"].get("note"):
         out.append(f"note: {result['gl']['note']}")
     if result["cases"]:
@@ -431,9 +459,12 @@ def run(args) -> int:
         raise SoftxenonError(f"no case matches {' '.join(args.case)} (try --case list)")
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    from softxenon.raster.jit import TARGET
     result = dict(frames=args.frames, size_scale=args.size_scale,
-                  machine=dict(cpus=os.cpu_count(), platform=platform.platform(),
-                               python=platform.python_version(), load_before=f"{load[0]:.2f}"),
+                  machine=dict(cpus=os.cpu_count(), cpu_model=cpu_model(), platform=platform.platform(),
+                               python=platform.python_version(), load_before=f"{load[0]:.2f}",
+                               kernels=dict(isa=TARGET.isa, cpu_name=TARGET.cpu_name,
+                                            llvm_options=list(TARGET.llvm_options))),
                   gl={}, cases=[], extra={})
 
     gl = None
@@ -445,7 +476,8 @@ def run(args) -> int:
             from softxenon.gl import GLRenderer
             gl = GLRenderer("egl", gallivm_perf=None)
             result["gl"] = dict(renderer=gl.info.get("GL_RENDERER", "?"), version=gl.info.get("GL_VERSION", "?"),
-                                threads=os.environ.get("LP_NUM_THREADS", "default (all cores)"))
+                                threads=os.environ.get("LP_NUM_THREADS", "default (all cores)"),
+                                vector_width=llvmpipe_vector_width(gl.info.get("GL_RENDERER", "")))
         except (GLUnavailable, ImportError) as exc:
             result["gl"] = dict(note=f"OpenGL unavailable, CPU column only: {exc}")
         from softxenon.render import Renderer

@@ -15,6 +15,8 @@ import importlib
 import os
 import sys
 
+from softxenon.raster.target import ISAS, IsaError, choose_target
+
 # command name -> (module, one-line help)
 COMMANDS = {
     "view": ("softxenon.viewer.app", "open the interactive viewer (the default command)"),
@@ -41,6 +43,21 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+# the commands that compile kernels, and so take --isa
+COMPILING = ("view", "render", "stages", "bench")
+
+
+def _isa_from(argv: list[str]) -> str | None:
+    """The value of ``--isa`` anywhere in argv: it must reach the environment before
+    numba is imported, which building the parser already does."""
+    for i, a in enumerate(argv):
+        if a == "--isa" and i + 1 < len(argv):
+            return argv[i + 1]
+        if a.startswith("--isa="):
+            return a.split("=", 1)[1]
+    return None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="softxenon",
@@ -55,6 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (module_name, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module_name)
+        if name in COMPILING:
+            p.add_argument("--isa", choices=ISAS, default=None,
+                           help="compile the kernels for this ISA (default: native; avx2 on an "
+                                "AVX-512 machine measures what most machines run); or SOFTXENON_ISA")
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
@@ -71,6 +92,13 @@ def main(argv: list[str] | None = None) -> int:
     # --no-jit must take effect before numba is imported anywhere.
     if "--no-jit" in argv:
         os.environ["NUMBA_DISABLE_JIT"] = "1"
+    isa = _isa_from(argv)
+    if isa is not None:
+        os.environ["SOFTXENON_ISA"] = isa
+        try:
+            choose_target(dict(os.environ))
+        except IsaError as exc:
+            return _error(str(exc).replace("SOFTXENON_ISA=", "--isa ").replace("SOFTXENON_ISA", "--isa"))
     known = set(COMMANDS) | {"-h", "--help"}
     if not any(a in known for a in argv):
         argv.insert(len([a for a in argv if a == "--no-jit"]), "view")

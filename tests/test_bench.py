@@ -66,6 +66,27 @@ def test_bench_json_quick_case(capsys):
     assert row["ratio"] == pytest.approx(row["cpu_ms"] / row["gl_ms"])
     assert len(row["cpu_frames_ms"]) == len(row["gl_frames_ms"]) == 2
     assert result["extra"] == {}  # startup and memory runs are not selected by this filter
+    from softxenon.raster.jit import TARGET
+    machine = result["machine"]  # what it ran on: the CPU, the kernels' ISA, llvmpipe's vectors
+    assert machine["cpu_model"] and machine["kernels"]["isa"] == TARGET.isa
+    assert machine["kernels"]["cpu_name"] == TARGET.cpu_name
+    assert result["gl"]["vector_width"] in (128, 256, 512)
+
+
+def test_llvmpipes_vector_width_is_read_from_its_renderer_string():
+    from softxenon.bench import llvmpipe_vector_width
+    assert llvmpipe_vector_width("llvmpipe (LLVM 15.0.6, 128 bits)") == 128
+    assert llvmpipe_vector_width("llvmpipe (LLVM 19.1.7, 256 bits)") == 256
+
+
+def test_bench_table_header_names_the_cpu_the_isa_and_llvmpipes_vectors():
+    from softxenon.bench import format_table
+    result = dict(frames=3, cases=[], extra={}, gl=dict(renderer="llvmpipe (LLVM 15.0.6, 256 bits)", vector_width=256),
+                  machine=dict(cpus=2, cpu_model="AMD EPYC 7B13", load_before="0.10",
+                               kernels=dict(isa="avx2", cpu_name="x86-64-v3", llvm_options=[])))
+    head = format_table(result).splitlines()
+    assert head[1] == "CPU: AMD EPYC 7B13; kernels compiled for avx2 (LLVM CPU x86-64-v3)"
+    assert head[2] == "GL: llvmpipe (LLVM 15.0.6, 256 bits), 256-bit vectors"
 
 
 def test_bench_unknown_case_is_a_user_error(capsys):

@@ -34,3 +34,106 @@ def test_wide_vectors_on_an_avx512_cpu():
 def test_wide_vectors_can_be_turned_off_and_numba_features_of_ones_own_win():
     assert _features(SOFTXENON_WIDE_VECTORS="0") == ""
     assert _features(NUMBA_CPU_FEATURES="+sse2") == "+sse2"
+
+
+# --- the compile target per ISA (softxenon.raster.target) ---------------------------------
+
+class _FakeFeatures(dict):
+    def flatten(self):
+        return ",".join(("+" if on else "-") + name for name, on in self.items())
+
+
+AVX2_HOST = _FakeFeatures({"avx": True, "avx2": True, "fma": True, "avx512f": False})
+AVX512_HOST = _FakeFeatures({"avx": True, "avx2": True, "fma": True, "avx512f": True})
+SSE_HOST = _FakeFeatures({"sse2": True, "avx": False, "avx2": False, "fma": False})
+
+
+def _target(monkeypatch, host, **env):
+    from softxenon.raster import target
+    monkeypatch.setattr(target, "_host", lambda: ("somecpu", host))
+    environ = dict(env)
+    return target.choose_target(environ), environ
+
+
+def test_predicated_loop_tails_only_for_avx512_kernels(monkeypatch):
+    from softxenon.raster.target import PREDICATE_TAIL
+    t, env = _target(monkeypatch, AVX512_HOST)
+    assert (t.isa, t.llvm_options) == ("avx512", (PREDICATE_TAIL,))
+    assert env["NUMBA_CPU_FEATURES"].endswith(",-prefer-256-bit") and "+avx512f" in env["NUMBA_CPU_FEATURES"]
+    t, env = _target(monkeypatch, AVX2_HOST)
+    assert (t.isa, t.llvm_options, env) == ("avx2", (), {})  # numba's defaults, no LLVM option
+    t, env = _target(monkeypatch, SSE_HOST)
+    assert (t.isa, t.llvm_options, env) == ("baseline", (), {})
+
+
+def test_isa_avx2_on_an_avx512_host_compiles_for_avx2_without_the_avx512_options(monkeypatch):
+    from softxenon.raster.target import AVX2_CPU
+    t, env = _target(monkeypatch, AVX512_HOST, SOFTXENON_ISA="avx2")
+    assert (t.isa, t.cpu_name, t.llvm_options) == ("avx2", AVX2_CPU, ())
+    assert env["NUMBA_CPU_NAME"] == AVX2_CPU and "avx512" not in env["NUMBA_CPU_FEATURES"]
+    native, _ = _target(monkeypatch, AVX512_HOST)
+    assert t.tag != native.tag and t.tag.startswith("avx2-") and native.tag.startswith("avx512-")
+
+
+def test_an_isa_the_cpu_lacks_is_a_clear_error(monkeypatch):
+    from softxenon.raster.target import IsaError
+    with pytest.raises(IsaError, match="no AVX-512"):
+        _target(monkeypatch, AVX2_HOST, SOFTXENON_ISA="avx512")
+    with pytest.raises(IsaError, match="no AVX2"):
+        _target(monkeypatch, SSE_HOST, SOFTXENON_ISA="avx2")
+    with pytest.raises(IsaError, match="must be one of"):
+        _target(monkeypatch, AVX2_HOST, SOFTXENON_ISA="avx3")
+
+
+def test_the_users_own_numba_cpu_settings_win(monkeypatch):
+    t, env = _target(monkeypatch, AVX512_HOST, SOFTXENON_ISA="avx2", NUMBA_CPU_FEATURES="+sse2")
+    assert env["NUMBA_CPU_FEATURES"] == "+sse2" and (t.isa, t.llvm_options) == ("baseline", ())
+
+
+ASM_PROBE = """
+import numpy as np
+from softxenon.raster.jit import TARGET, njit
+@njit
+def axpy(a, b):
+    for i in range(a.size):
+        a[i] = a[i] * b[i] + 1.0
+a = np.ones(64)
+axpy(a, a)
+asm = axpy.inspect_asm(axpy.signatures[0])
+print(TARGET.isa, "zmm" in asm, "ymm" in asm)
+"""
+
+
+def test_avx2_kernels_use_256_bit_registers_only():
+    import llvmlite.binding as llvm
+    host = llvm.get_host_cpu_features()
+    if not (host.get("avx2") and host.get("fma")):
+        pytest.skip("this CPU has no AVX2")
+    e = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CPU")}
+    e.update(SOFTXENON_ISA="avx2", PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", ASM_PROBE], env=e, capture_output=True, text=True, check=True,
+                         timeout=120).stdout.split()
+    assert out == ["avx2", "False", "True"]
+
+
+def test_the_kernel_cache_is_kept_apart_per_target(tmp_path):
+    probe = "from softxenon.raster.program import cache_dir; print(cache_dir())"
+    e = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CPU")}
+    e.update(PYTHONPATH=str(ROOT), SOFTXENON_CACHE_DIR=str(tmp_path))
+    dirs = {}
+    for isa in ("native", "avx2"):
+        dirs[isa] = subprocess.run([sys.executable, "-c", probe], env=dict(e, SOFTXENON_ISA=isa),
+                                   capture_output=True, text=True, check=True, timeout=60).stdout.strip()
+    assert all(d.startswith(str(tmp_path)) for d in dirs.values())
+    assert Path(dirs["avx2"]).name.startswith("avx2-")
+    import llvmlite.binding as llvm
+    if llvm.get_host_cpu_features().get("avx512f"):
+        assert dirs["native"] != dirs["avx2"]
+
+
+def test_the_command_line_says_when_an_isa_is_wrong():
+    e = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CPU")}
+    e.update(PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, "-m", "softxenon", "render", "--isa", "avx3", "-o", "x.png"], env=e,
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "--isa must be one of" in p.stderr

@@ -4,8 +4,21 @@
 Python through numba's own NUMBA_DISABLE_JIT, so a student can step through any stage
 in a debugger; the images are the same.
 
+The target (``softxenon.raster.target``, ``SOFTXENON_ISA``) is chosen before numba is
+imported; :data:`TARGET` says what it is, and the kernel cache is kept apart per target
+(``program.cache_dir``).
+
+Every LLVM or numba option below is applied only on the ISA where it was measured to
+pay (the figures are in docs/performance.md):
+
+* AVX-512: LLVM's ``prefer-256-bit`` tuning off (8 float64 lanes per instruction);
+  ``SOFTXENON_WIDE_VECTORS=0`` keeps it on.
+* AVX-512: ``-prefer-predicate-over-epilogue=predicate-else-scalar-epilogue``: a
+  vectorised loop's last iteration runs masked instead of scalar (masked loads and
+  stores are native there; on AVX2 they are emulated and the frame is twice as slow).
+
 Four tools for the shading loop (rasterize.shade_batch), which LLVM turns into SIMD code
-(8 fragments per instruction) only when it may:
+only when it may:
 
 * ``njit_noalias``: numba cannot tell LLVM that two array arguments never overlap, and
   without that LLVM will not vectorise a loop that reads a texture at computed indices
@@ -20,8 +33,7 @@ Four tools for the shading loop (rasterize.shade_batch), which LLVM turns into S
 * fused multiply-add: ``SHADER_OPTIONS`` (and the fragment interpolation) let LLVM fuse
   a * b + c into one FMA instruction (numba's fastmath flag "contract" alone; none of
   fast-math's other liberties, so NaN, inf and the order of sums stay as written).  GLSL
-  allows this too, and GPUs do it.  The Phong shading loop went from 568 to 511
-  instructions per 4 fragments; the Xenon shading pass 15.2 -> 12.5 ms on one thread.
+  allows this too, and GPUs do it.
 * ``float_bits`` / ``bits_float`` (and ``float32_bits`` / ``bits_float32``): a float's
   bits as an integer and back (C's memcpy trick), for the exponent/mantissa split of
   log2 and exp2 (glsl.pow), which libm would otherwise do with a call per value that no
@@ -36,42 +48,21 @@ import numpy as np
 if os.environ.get("SOFTXENON_NO_JIT") == "1":
     os.environ["NUMBA_DISABLE_JIT"] = "1"
 
+from softxenon.raster.target import choose_target  # noqa: E402
 
-def _wide_vectors():
-    """On a CPU with AVX-512, let LLVM use its 512-bit registers: 8 float64 lanes per
-    instruction instead of 4.  LLVM's default tuning for such CPUs ("prefer-256-bit")
-    keeps loops at 256 bits, which suits code that only now and then has a loop to
-    vectorise; the shading loop is nothing but that, and is bound by the number of
-    instructions.  Measured on this machine (Emerald Rapids), alternating runs: the Xenon
-    shading pass on one thread, Phong 14.1 -> 12.3 ms and Gouraud 10.0 -> 8.1 ms (the
-    best of four).  numba reads the features once, when it is imported: this must run
-    first.  A NUMBA_CPU_FEATURES of your own wins; SOFTXENON_WIDE_VECTORS=0 turns it off."""
-    if "NUMBA_CPU_FEATURES" in os.environ or os.environ.get("SOFTXENON_WIDE_VECTORS") == "0":
-        return
-    try:
-        import llvmlite.binding as llvm
-        features = llvm.get_host_cpu_features()
-    except Exception:  # noqa: BLE001 - no feature list: numba's defaults
-        return
-    if features.get("avx512f"):
-        os.environ["NUMBA_CPU_FEATURES"] = features.flatten() + ",-prefer-256-bit"
-
-
-_wide_vectors()
+TARGET = choose_target()
 
 import numba  # noqa: E402
 
+if os.environ.get("NUMBA_CPU_NAME") and not numba.config.CPU_NAME:
+    numba.config.CPU_NAME = os.environ["NUMBA_CPU_NAME"]  # numba was imported first
 if os.environ.get("NUMBA_CPU_FEATURES") and not numba.config.CPU_FEATURES:
-    numba.config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]  # numba was imported first
+    numba.config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]
 
 import llvmlite.binding  # noqa: E402
 
-# Short loops: a triangle's row is often 5-15 pixels, fewer than one vectorised
-# iteration of 16, so LLVM's default (SIMD body, scalar remainder) ran most of them
-# scalar.  This makes LLVM mask the last iteration instead (AVX-512 and AVX2 have masked
-# loads and stores): the visibility pass of the Xenon scene 8.3 -> 6.8 ms on one thread.
-# It is an LLVM option, so it applies to every kernel compiled in this process.
-llvmlite.binding.set_option("softxenon", "-prefer-predicate-over-epilogue=predicate-else-scalar-epilogue")
+for _option in TARGET.llvm_options:  # LLVM options are per process: every kernel gets them
+    llvmlite.binding.set_option("softxenon", _option)
 
 njit = numba.njit
 JIT_ENABLED = not numba.config.DISABLE_JIT

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numba
 
-from softxenon.raster.jit import JIT_ENABLED  # noqa: F401
+from softxenon.raster.jit import JIT_ENABLED, TARGET  # noqa: F401
 
 from softxenon.raster import rasterize, vertex
 
@@ -35,14 +35,17 @@ _linked = {}
 
 
 def cache_dir() -> Path:
-    d = Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
+    """Where linked programs and their machine code live: one folder per compile target
+    (jit.TARGET.tag), so kernels built for AVX2 never serve an AVX-512 run or back."""
+    base = Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
+    d = base / TARGET.tag
     try:
         d.mkdir(parents=True, exist_ok=True)
         probe = d / ".write-test"
         probe.write_text("")
         probe.unlink()
     except OSError:  # read-only home: a private temp dir still works, only uncached
-        d = Path(tempfile.gettempdir()) / f"softxenon-kernels-{os.getuid()}"
+        d = Path(tempfile.gettempdir()) / f"softxenon-kernels-{os.getuid()}" / TARGET.tag
         d.mkdir(parents=True, exist_ok=True)
     return d
 
