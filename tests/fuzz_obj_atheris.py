@@ -3,7 +3,7 @@ runs by hand; pytest does not collect this file (its name does not start with te
 
     pip install atheris
     mkdir -p /tmp/obj-corpus && cp assets/*.obj assets/xenon/*.obj assets/xenon/*.mtl \\
-        ../shared/models/*/*.obj ../shared/models/*/*.mtl /tmp/obj-corpus/
+        tests/data/models/*/*.obj tests/data/models/*/*.mtl /tmp/obj-corpus/
     python tests/fuzz_obj_atheris.py /tmp/obj-corpus -max_total_time=3600 -max_len=65536
 
 libFuzzer adds the inputs it finds interesting to the first corpus folder (hence the

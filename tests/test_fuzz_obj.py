@@ -1,7 +1,7 @@
 """Fuzzing the OBJ and MTL parsers with hypothesis: real files, mutated.
 
 The seeds are the bundled assets (assets/**/*.obj|mtl) and the real-world models in
-../shared/models/ (when present).  Mutations: byte flips and inserted bytes, line deletions,
+tests/data/models/.  Mutations: byte flips and inserted bytes, line deletions,
 duplications and swaps, token swaps, tokens replaced by hostile ones (huge, negative and
 zero indices, nan/inf/MSVC spellings, malformed numbers, stray slashes and keywords),
 inserted garbage lines, truncation, odd line endings and backslash continuations,
@@ -27,11 +27,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import MODELS, REPO
 from softxenon.errors import ObjError
 from softxenon.obj import Material, Mesh, load_obj, parse_mtl, parse_obj
-
-REPO = Path(__file__).resolve().parent.parent
-SHARED_MODELS = REPO.parent / "shared" / "models"
 
 # --------------------------------------------------------------------------- run length
 
@@ -90,10 +88,7 @@ def _excerpt(text: str, max_faces: int = 12) -> str:
 
 
 def _seed_files(pattern: str) -> list[Path]:
-    files = sorted((REPO / "assets").glob(f"**/{pattern}"))
-    if SHARED_MODELS.is_dir():
-        files += sorted(SHARED_MODELS.glob(f"*/{pattern}"))
-    return files
+    return sorted((REPO / "assets").glob(f"**/{pattern}")) + sorted(MODELS.glob(f"*/{pattern}"))
 
 
 def _obj_seeds() -> list[tuple[Path, str]]:

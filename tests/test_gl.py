@@ -93,8 +93,6 @@ def test_renderer_reuses_uploads(gl):
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_opengl_reproduces_the_committed_image(gl, case):
-    if not case.available():
-        pytest.skip("needs ../shared/models")
     from softxenon.compare import compare_images, load_image
 
     image = gl.render(case.scene())

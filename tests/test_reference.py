@@ -19,14 +19,11 @@ def test_cases_file_is_sane():
     assert len(names) == len(set(names)) >= 15
     for c in CASES:
         assert c.size in ((640, 480), (800, 600)), c.name
-        if not c.needs_shared:
-            assert c.image_path.is_file(), f"{c.name}: run tools/make_reference.py"
+        assert c.image_path.is_file(), f"{c.name}: run tools/make_reference.py"
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_cpu_matches_the_opengl_reference(case):
-    if not case.available():
-        pytest.skip("needs ../shared/models")
     from softxenon.render import render
 
     scene = case.scene()

@@ -3,19 +3,18 @@
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
 import softxenon
+from conftest import MODELS
 from softxenon.cli import main
 from softxenon.render import Renderer
 from softxenon.scene import DEFAULT_SCENE, load_scene
 
-SHARED = Path(os.environ.get("SOFTXENON_SHARED", Path(__file__).resolve().parents[2] / "shared"))
-SPOT = SHARED / "models" / "spot" / "spot_triangulated.obj"
+SPOT = MODELS / "spot" / "spot_triangulated.obj"
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +96,6 @@ def test_second_run_loads_compiled_kernels_from_disk(tmp_path):
     assert second.returncode == 0 and "compiling" not in second.stderr
 
 
-@pytest.mark.skipif(not SPOT.exists(), reason=f"{SPOT} is absent (the shared models are not in a user's clone)")
 def test_spot_with_generated_normals_renders_in_both_shadings():
     p = softxenon.render(SPOT, size=(160, 120), shading="phong").astype(int)
     g = softxenon.render(SPOT, size=(160, 120), shading="gouraud").astype(int)

@@ -1,24 +1,16 @@
 """Textures (softxenon.textures): every format/mode to uint8 RGBA, row 0 = bottom row."""
 
-import os
 import struct
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import MODELS
 from softxenon.errors import TextureError
 from softxenon.textures import WHITE_TEXTURE, checker_texture, image_to_texture, load_texture
 
 RED, GREEN, BLUE, WHITE = (255, 0, 0), (0, 255, 0), (0, 0, 255), (255, 255, 255)
-
-
-def _shared_models() -> Path:
-    env = os.environ.get("SOFTXENON_SHARED")  # the "shared" folder, or its "models" folder
-    if env:
-        return Path(env) / "models" if (Path(env) / "models").is_dir() else Path(env)
-    return Path(__file__).resolve().parents[2] / "shared" / "models"
 
 
 def _two_by_two(mode="RGB"):
@@ -152,9 +144,7 @@ def _decode_rle_tga(data: bytes) -> tuple[np.ndarray, int]:
 
 
 def test_tinyrenderer_floor_tga_rle_bottom_up():
-    path = _shared_models() / "tinyrenderer" / "floor_diffuse.tga"
-    if not path.exists():
-        pytest.skip(f"shared models folder not found ({path}); set SOFTXENON_SHARED")
+    path = MODELS / "tinyrenderer" / "floor_diffuse.tga"
     file_rows, descriptor = _decode_rle_tga(path.read_bytes())
     assert descriptor & 0x20 == 0  # bottom-left origin: the file's first row is the bottom
     tex = load_texture(path)

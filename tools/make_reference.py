@@ -125,9 +125,6 @@ def main(argv=None) -> int:
     measured = json.loads(measured_path.read_text()) if measured_path.exists() else {}
     gl = None if args.measure else GLRenderer(args.backend)
     for case in cases:
-        if not case.available():
-            print(f"skip {case.name}: needs ../shared/models", file=sys.stderr)
-            continue
         if gl is not None:
             image = gl.render(case.scene())
             save_png(image, case.image_path)

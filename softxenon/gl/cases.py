@@ -4,14 +4,13 @@ pipeline is checked against the committed OpenGL images of.
 Each ``[[cases]]`` table::
 
     name     = "xenon_side_phong"            # also the image's file name: <name>.png
-    scene    = "assets/xenon/scene.toml"     # repo-relative .toml or .obj, or
-                                             # "shared:spot/spot_triangulated.obj" (../shared/models)
+    scene    = "assets/xenon/scene.toml"     # repo-relative .toml or .obj
     size     = [640, 480]                    # default: [defaults] size
     shading  = "phong"                       # default: the scene's
     camera   = { position = [..], target = [..], up = [..], fov = .., near = .., far = .. }
     light    = { position = [..], ambient = [..], diffuse = [..], specular = [..] }
     filter   = "nearest"                     # every object's texture filter
-    texture  = "shared:spot/spot_texture.png"  # every object's texture
+    texture  = "tests/data/models/spot/spot_texture.png"  # every object's texture
     material = { shininess = 500.0, ... }    # every object's material (missing keys: the
                                              # object's own values, else the defaults)
     background = [r, g, b]
@@ -21,7 +20,6 @@ Each ``[[cases]]`` table::
 
 from __future__ import annotations
 
-import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -32,7 +30,6 @@ from softxenon.errors import SceneError
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE_DIR = REPO / "reference"
 CASES_FILE = REFERENCE_DIR / "cases.toml"
-SHARED_MODELS = Path(os.environ.get("SOFTXENON_SHARED_MODELS", REPO.parent / "shared" / "models"))
 DEFAULT_TOLERANCE = {"frac_over_2": 0.001, "coverage": 0.0005, "psnr": 45.0}
 GL_REPRODUCE_LEVELS = 1  # re-rendering through OpenGL reproduces the committed image within this
 
@@ -55,14 +52,6 @@ class Case:
     @property
     def image_path(self) -> Path:
         return REFERENCE_DIR / f"{self.name}.png"
-
-    @property
-    def needs_shared(self) -> bool:
-        return self.scene_path.startswith("shared:") or (self.texture or "").startswith("shared:")
-
-    def available(self) -> bool:
-        """False when the case needs ../shared/models and it is not there."""
-        return all(resolve(p).exists() for p in (self.scene_path, self.texture) if p)
 
     def scene(self) -> scenes.Scene:
         s = scenes.load_scene_or_obj(resolve(self.scene_path))
@@ -93,8 +82,6 @@ def _value(v):
 
 
 def resolve(path: str) -> Path:
-    if path.startswith("shared:"):
-        return SHARED_MODELS / path[len("shared:"):]
     return REPO / path
 
 

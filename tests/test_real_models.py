@@ -1,37 +1,15 @@
-"""Real OBJ files from public test suites (see ../shared/models/README.md for the counts).
-
-Located at ``<repo>/../shared/models`` or ``$SOFTXENON_SHARED`` (the "shared" folder, or
-its "models" folder itself); every test skips with a clear reason when it is absent.
-"""
-
-import os
-import struct
-from pathlib import Path
+"""Real OBJ files from public test suites, vendored in tests/data/models (sources,
+licences and what each exercises: tests/data/README.md)."""
 
 import numpy as np
-import pytest
 
+from conftest import MODELS
 from softxenon.obj import load_obj
 from softxenon.textures import load_texture
 
 
-def _models_dir() -> Path:
-    env = os.environ.get("SOFTXENON_SHARED")
-    if env:
-        base = Path(env)
-        return base / "models" if (base / "models").is_dir() else base
-    return Path(__file__).resolve().parents[2] / "shared" / "models"
-
-
-MODELS = _models_dir()
-
-
-def model(relative: str) -> Path:
-    path = MODELS / relative
-    if not path.exists():
-        pytest.skip(f"shared model {relative} not found under {MODELS} "
-                    "(set SOFTXENON_SHARED to the shared folder)")
-    return path
+def model(relative: str):
+    return MODELS / relative
 
 
 def unique_in(mesh, part) -> int:
@@ -72,7 +50,7 @@ def test_cornell_box_objects_and_materials():
     mesh = load_obj(model("tinyobjloader/cornell_box.obj"))
     assert mesh.stats["objects"] == 9  # front_wall has its face commented out
     assert len(mesh.parts) == 8 and "front_wall" not in [p.name for p in mesh.parts]
-    # README: "10 materials" = the 10 usemtl records; the MTL defines 5 distinct ones.
+    # 10 usemtl records over the 5 materials the MTL defines (tests/data/README.md)
     assert mesh.stats["usemtl"] == 10
     assert sorted(mesh.materials) == ["blue", "green", "light", "red", "white"]
     assert mesh.materials["red"].diffuse == (1, 0, 0)
