@@ -61,10 +61,10 @@ def test_light_marker_is_drawn_in_the_lights_diffuse_colour(xenon):
 
 @pytest.mark.parametrize("shared_geometry", [False, True])
 def test_render_is_the_same_whatever_the_thread_count(xenon, shared_geometry, monkeypatch):
-    from softxenon.raster import pipeline
+    from softxenon.raster import frame
     from softxenon.raster.pipeline import Pipeline
     if shared_geometry:  # the draws' stages 1-3 shared out between threads, as for big scenes
-        monkeypatch.setattr(pipeline, "PARALLEL_GEOMETRY_MIN", 0)
+        monkeypatch.setattr(frame, "PARALLEL_GEOMETRY_MIN", 0)
     one, two = Renderer(), Renderer()
     one.pipeline, two.pipeline = Pipeline(200, 150, threads=1), Pipeline(200, 150, threads=3)
     assert np.array_equal(one.render(xenon), two.render(xenon))

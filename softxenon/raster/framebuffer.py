@@ -14,8 +14,9 @@ top-down H x W x 3 uint8 image everything else uses.
 
 import numpy as np
 
+from softxenon.raster.bands import bands_to_image, clear_bands
 from softxenon.raster.conventions import DEPTH_CLEAR
-from softxenon.raster.jit import njit, njit_noalias
+from softxenon.raster.jit import njit
 from softxenon.raster.texture import unpack_texels
 
 
@@ -43,12 +44,12 @@ class Framebuffer:
         # tags only grow, so an old frame's tag never matches and this needs no clearing
         self.ids = np.zeros((self.height, self.width), dtype=np.int64)
 
-    def clear(self, packed, by_rows=None):
+    def clear(self, packed, in_bands=None):
         """glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT) to the RGBA8 word ``packed``
-        (rgba8 of glClearColor's colour) and depth 1.  ``by_rows``, if given, runs
-        job(y0, y1) over row slices (the pipeline's threads)."""
-        (by_rows or _all_rows)(self.height, lambda y0, y1: clear_buffers(
-            self.rgba[y0:y1], self.depth[y0:y1], packed, DEPTH_CLEAR))
+        (rgba8 of glClearColor's colour) and depth 1.  ``in_bands``, if given, runs
+        job(first_band, band_step) on each of the pipeline's threads (bands.py)."""
+        (in_bands or _all_bands)(lambda first, step: clear_bands(self.rgba, self.depth, packed, DEPTH_CLEAR,
+                                                                 first, step))
 
     @property
     def color(self) -> np.ndarray:
@@ -58,40 +59,12 @@ class Framebuffer:
         bytes_ = unpack_texels(self.rgba.reshape(-1)).reshape(self.height, self.width, 3)
         return bytes_ / np.float32(255.0)
 
-    def to_image(self, out: np.ndarray | None = None, by_rows=None) -> np.ndarray:
+    def to_image(self, out: np.ndarray | None = None, in_bands=None) -> np.ndarray:
         """The colour buffer as a top-down (H, W, 3) uint8 image."""
-        h = self.height
-        out = np.empty((h, self.width, 3), dtype=np.uint8) if out is None else out
-        # output rows [y0, y1) come from colour rows [h - y1, h - y0), flipped by the kernel
-        (by_rows or _all_rows)(h, lambda y0, y1: convert_to_image(self.rgba[h - y1:h - y0], out[y0:y1]))
+        out = np.empty((self.height, self.width, 3), dtype=np.uint8) if out is None else out
+        (in_bands or _all_bands)(lambda first, step: bands_to_image(self.rgba, out, first, step))
         return out
 
 
-def _all_rows(height, job):
-    job(0, height)
-
-
-# noalias (the arrays never overlap) and no branches: both loops run 8 values at a time
-@njit_noalias(cache=True, nogil=True)
-def clear_buffers(rgba, depth, packed, d):
-    for y in range(rgba.shape[0]):
-        row = rgba[y]
-        for x in range(rgba.shape[1]):
-            row[x] = packed
-        drow = depth[y]
-        for x in range(depth.shape[1]):
-            drow[x] = d
-
-
-@njit_noalias(cache=True, nogil=True)
-def convert_to_image(rgba, out):
-    """Bottom-up RGBA8 words -> top-down (rows, W, 3) uint8."""
-    h = rgba.shape[0]
-    for y in range(h):
-        src = rgba[h - 1 - y]
-        dst = out[y].reshape(-1)  # one row as 3 * width bytes, indexed from 0
-        for x in range(src.shape[0]):
-            p = src[x]
-            dst[3 * x] = np.uint8(p & np.uint32(255))
-            dst[3 * x + 1] = np.uint8((p >> np.uint32(8)) & np.uint32(255))
-            dst[3 * x + 2] = np.uint8((p >> np.uint32(16)) & np.uint32(255))
+def _all_bands(job):
+    job(0, 1)

@@ -56,11 +56,11 @@ depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.progr
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
-from softxenon.raster.framebuffer import clear_buffers, convert_to_image, rgba8
+from softxenon.raster.bands import band_layout, band_rows_of
+from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
-BANDS = 32  # row bands, shared out between threads (pipeline.py)
 SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row_span)
 
 fragment_shader = None  # bound to the program's fragment shader by program.link()
@@ -135,52 +135,6 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
     return min(max(lo, 0), hi), hi  # 0 <= lo <= hi <= n, empty when outside
 
 
-@njit(cache=True, inline="always")
-def band_layout(height):
-    """(number of row bands, rows per band) for a framebuffer ``height`` rows high (at
-    least one band of one row: a zero-height framebuffer has one empty band)."""
-    n_bands = max(min(BANDS, height), 1)
-    return n_bands, max((height + n_bands - 1) // n_bands, 1)
-
-
-@njit(cache=True, inline="always")
-def band_rows_of(band, band_rows, height):
-    """The rows [y0, y1) of one band (band_layout)."""
-    return band * band_rows, min(band * band_rows + band_rows, height)
-
-
-@njit(cache=True, nogil=True)
-def bin_triangles(kept, bbox, height, starts, lists, extent):
-    """Sort triangles into the row bands their boxes touch, keeping submission order (a
-    counting sort): band b's triangles are lists[starts[b]:starts[b + 1]], so a band's
-    raster loop visits only its own.  Returns the number of entries needed; when that is
-    more than ``lists`` holds, nothing is written to it and the caller grows it.  Also
-    ``extent`` = (x0, y0, x1, y1), the box around all the boxes (mark_owners looks no
-    further)."""
-    n_bands, band_rows = band_layout(height)
-    for b in range(n_bands + 1):
-        starts[b] = 0
-    extent[0], extent[1], extent[2], extent[3] = 2**31 - 1, 2**31 - 1, -1, -1
-    for t in range(kept):
-        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
-            starts[b + 1] += 1
-        extent[0] = min(extent[0], bbox[t, 0])
-        extent[1] = min(extent[1], bbox[t, 1])
-        extent[2] = max(extent[2], bbox[t, 2])
-        extent[3] = max(extent[3], bbox[t, 3])
-    for b in range(n_bands):
-        starts[b + 1] += starts[b]
-    total = starts[n_bands]
-    if total > lists.shape[0]:
-        return total
-    fill = starts[:n_bands].copy()
-    for t in range(kept):
-        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
-            lists[fill[b]] = t
-            fill[b] += 1
-    return total
-
-
 @njit_noalias(cache=True, nogil=True, error_model="numpy")
 def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, token, first_band, band_step):
     """Pass 1: coverage (edge functions, fill rule) and the depth test, for bands
@@ -242,67 +196,6 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
     return won
 
 
-@njit(cache=True, nogil=True)
-def clear_bands(rgba, depth, packed, d, first_band, band_step):
-    """glClear of bands first_band, first_band + band_step, ...: a thread clears its own
-    bands just before pass 1 draws into them (Pipeline.clear)."""
-    height = rgba.shape[0]
-    n_bands, band_rows = band_layout(height)
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
-        clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d)
-
-
-@njit(cache=True, nogil=True)
-def bands_to_image(rgba, image, first_band, band_step):
-    """The read-back (framebuffer.convert_to_image) of bands first_band, first_band +
-    band_step, ... into the top-down ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
-    height = rgba.shape[0]
-    n_bands, band_rows = band_layout(height)
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
-        convert_to_image(rgba[y0:y1], image[height - y1:height - y0])
-
-
-@njit(cache=True, nogil=True)
-def bands_to_rgba(rgba, out, first_band, band_step):
-    """The read-back of bands first_band, first_band + band_step, ... as the framebuffer
-    stores them: bottom-up RGBA8 words, the bytes glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE)
-    returns (a copy; the viewer uploads it to its window texture as it is)."""
-    height = rgba.shape[0]
-    n_bands, band_rows = band_layout(height)
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
-        out[y0:y1] = rgba[y0:y1]
-
-
-@njit(cache=True, nogil=True)
-def mark_owners(ids, token0, offsets, owned, extent, first_band, band_step):
-    """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
-    draw with token k that owns a pixel in bands first_band, first_band + band_step, ...
-    (tags of older frames have smaller tokens and are ignored).  Only the pixels inside
-    ``extent`` = (x0, y0, x1, y1), the box around the frame's triangles, can hold one of
-    this frame's tags: the rest is not read.  Clears ``owned`` first: the pipeline reuses
-    it from frame to frame."""
-    owned[:] = 0
-    height = ids.shape[0]
-    n_bands, band_rows = band_layout(height)
-    n_tokens = offsets.shape[0] - 1
-    x0, x1 = max(extent[0], 0), min(extent[2] + 1, ids.shape[1])
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
-        for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
-            last = -1
-            for x in range(x0, x1):
-                tag = ids[y, x]
-                if tag == last:  # runs of one triangle's pixels: marked once
-                    continue
-                last = tag
-                k = (tag >> 32) - token0
-                if 0 <= k < n_tokens:
-                    owned[offsets[k] + (tag & 0xFFFFFFFF)] = 1
-
-
 BATCH = 256  # fragments gathered before the shader runs over them (rasterize -> shade_batch)
 
 
@@ -324,7 +217,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     height, width = rgba.shape[0], rgba.shape[1]
     mipmapped = filter_of(tex) == FILTER_MIPMAP  # a constant: compiled once per filter
     # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
-    # first_band, first_band + band_step, ... (one thread each, see pipeline.py).  A band
+    # first_band, first_band + band_step, ... (one thread each, see frame.py).  A band
     # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:
     # no write races, and the image is the same whatever the number of threads.
     # Each triangle: the pixels it won in pass 1 are listed (queue_pixels), their

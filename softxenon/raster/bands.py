@@ -1,0 +1,126 @@
+"""Row bands: how the framebuffer's rows are shared out between threads.
+
+The rows are cut into BANDS bands; thread k of n takes bands k, k + n, k + 2n, ...
+(interleaved, so a thread's share of a picture is spread over all of it).  Every band
+keeps its triangles in submission order (``bin_triangles``), so the image never depends
+on the number of threads.  Each thread clears its own bands, rasterizes into them and
+reads them back (``clear_bands``, ``bands_to_image``, ``bands_to_rgba``): no two threads
+ever write the same pixel.
+
+in   bbox     int32 (T, 4)   x0, y0, x1, y1 per kept triangle (setup stage)
+out  starts   int64 (BANDS + 1,), lists int32: band b's triangles are
+              lists[starts[b]:starts[b + 1]]
+     extent   int64 (4,)     the box around all the triangles' boxes
+"""
+
+import numpy as np
+
+from softxenon.raster.jit import njit, njit_noalias
+
+BANDS = 32  # row bands, shared out between threads
+
+
+@njit(cache=True, inline="always")
+def band_layout(height):
+    """(number of row bands, rows per band) for a framebuffer ``height`` rows high (at
+    least one band of one row: a zero-height framebuffer has one empty band)."""
+    n_bands = max(min(BANDS, height), 1)
+    return n_bands, max((height + n_bands - 1) // n_bands, 1)
+
+
+@njit(cache=True, inline="always")
+def band_rows_of(band, band_rows, height):
+    """The rows [y0, y1) of one band (band_layout)."""
+    return band * band_rows, min(band * band_rows + band_rows, height)
+
+
+@njit(cache=True, nogil=True)
+def bin_triangles(kept, bbox, height, starts, lists, extent):
+    """Sort triangles into the row bands their boxes touch, keeping submission order (a
+    counting sort): band b's triangles are lists[starts[b]:starts[b + 1]], so a band's
+    raster loop visits only its own.  Returns the number of entries needed; when that is
+    more than ``lists`` holds, nothing is written to it and the caller grows it.  Also
+    ``extent`` = (x0, y0, x1, y1), the box around all the boxes (mark_owners looks no
+    further)."""
+    n_bands, band_rows = band_layout(height)
+    for b in range(n_bands + 1):
+        starts[b] = 0
+    extent[0], extent[1], extent[2], extent[3] = 2**31 - 1, 2**31 - 1, -1, -1
+    for t in range(kept):
+        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
+            starts[b + 1] += 1
+        extent[0] = min(extent[0], bbox[t, 0])
+        extent[1] = min(extent[1], bbox[t, 1])
+        extent[2] = max(extent[2], bbox[t, 2])
+        extent[3] = max(extent[3], bbox[t, 3])
+    for b in range(n_bands):
+        starts[b + 1] += starts[b]
+    total = starts[n_bands]
+    if total > lists.shape[0]:
+        return total
+    fill = starts[:n_bands].copy()
+    for t in range(kept):
+        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
+            lists[fill[b]] = t
+            fill[b] += 1
+    return total
+
+
+@njit(cache=True, nogil=True)
+def clear_bands(rgba, depth, packed, d, first_band, band_step):
+    """glClear of bands first_band, first_band + band_step, ...: a thread clears its own
+    bands just before pass 1 draws into them (Pipeline.clear)."""
+    height = rgba.shape[0]
+    n_bands, band_rows = band_layout(height)
+    for band in range(first_band, n_bands, band_step):
+        y0, y1 = band_rows_of(band, band_rows, height)
+        clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d)
+
+
+@njit(cache=True, nogil=True)
+def bands_to_image(rgba, image, first_band, band_step):
+    """The read-back (convert_to_image) of bands first_band, first_band +
+    band_step, ... into the top-down ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
+    height = rgba.shape[0]
+    n_bands, band_rows = band_layout(height)
+    for band in range(first_band, n_bands, band_step):
+        y0, y1 = band_rows_of(band, band_rows, height)
+        convert_to_image(rgba[y0:y1], image[height - y1:height - y0])
+
+
+@njit(cache=True, nogil=True)
+def bands_to_rgba(rgba, out, first_band, band_step):
+    """The read-back of bands first_band, first_band + band_step, ... as the framebuffer
+    stores them: bottom-up RGBA8 words, the bytes glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE)
+    returns (a copy; the viewer uploads it to its window texture as it is)."""
+    height = rgba.shape[0]
+    n_bands, band_rows = band_layout(height)
+    for band in range(first_band, n_bands, band_step):
+        y0, y1 = band_rows_of(band, band_rows, height)
+        out[y0:y1] = rgba[y0:y1]
+
+
+# noalias (the arrays never overlap) and no branches: both loops run 8 values at a time
+@njit_noalias(cache=True, nogil=True)
+def clear_buffers(rgba, depth, packed, d):
+    for y in range(rgba.shape[0]):
+        row = rgba[y]
+        for x in range(rgba.shape[1]):
+            row[x] = packed
+        drow = depth[y]
+        for x in range(depth.shape[1]):
+            drow[x] = d
+
+
+@njit_noalias(cache=True, nogil=True)
+def convert_to_image(rgba, out):
+    """Bottom-up RGBA8 words -> top-down (rows, W, 3) uint8."""
+    h = rgba.shape[0]
+    for y in range(h):
+        src = rgba[h - 1 - y]
+        dst = out[y].reshape(-1)  # one row as 3 * width bytes, indexed from 0
+        for x in range(src.shape[0]):
+            p = src[x]
+            dst[3 * x] = np.uint8(p & np.uint32(255))
+            dst[3 * x + 1] = np.uint8((p >> np.uint32(8)) & np.uint32(255))
+            dst[3 * x + 2] = np.uint8((p >> np.uint32(16)) & np.uint32(255))
