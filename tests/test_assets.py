@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parent.parent
 ASSETS = REPO / "assets"
 XENON = ASSETS / "xenon"
 SCENE = XENON / "scene.toml"

@@ -20,9 +20,10 @@ from softxenon.obj import load_obj, parse_obj
 from softxenon.render import Renderer
 from softxenon.scene import ResourceCache, load_scene, prepare, scene_from_obj
 from softxenon.textures import WHITE_TEXTURE, load_texture
+from conftest import REPO
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
-DOCS = Path(__file__).resolve().parent.parent / "docs" / "robustness.md"
+DOCS = REPO / "docs" / "robustness.md"
 
 
 def error_of(name: str) -> str:

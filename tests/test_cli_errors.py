@@ -13,8 +13,8 @@ import pytest
 from PIL import Image
 
 from softxenon.cli import main
+from conftest import REPO
 
-REPO = Path(__file__).resolve().parent.parent
 CORPUS = Path(__file__).resolve().parent / "corpus"
 TRIANGLE = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
 

@@ -4,7 +4,6 @@ import itertools
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +12,8 @@ from PIL import Image
 import softxenon
 from softxenon.render import render
 from softxenon.scene import LIGHT_MARKER, load_scene_or_obj, prepare
+from conftest import REPO as ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 SIZE = (96, 72)
 

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from conftest import REPO as ROOT
+
 PROBE = "import softxenon.raster.jit, numba; print(numba.config.CPU_FEATURES or '')"
 
 

@@ -5,7 +5,6 @@ debugger.  Pure Python is slow, hence the small frame."""
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 from PIL import Image
@@ -13,7 +12,6 @@ from PIL import Image
 from softxenon.render import render
 from softxenon.scene import load_scene_or_obj
 
-ROOT = Path(__file__).resolve().parent.parent
 SIZE = (80, 60)
 
 

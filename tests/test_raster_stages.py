@@ -315,13 +315,16 @@ def test_texture_of_non_finite_uv_is_black_not_a_crash():
     assert np.all(np.isfinite(texture(t, (1e30, -1e30), (1e30, 0.0, 0.0, 1e30))))
 
 
-def test_the_rasterizer_applies_the_documented_fill_rule():
-    # rasterize.top_left_bias is the jitted copy of conventions.is_top_left
+def test_the_fill_rule_takes_left_and_bottom_edges_of_a_ccw_triangle():
     from softxenon.raster.conventions import is_top_left
     from softxenon.raster.rasterize import top_left_bias
-    for dx in (-3, -1, 0, 1, 3):
-        for dy in (-3, -1, 0, 1, 3):
-            assert (top_left_bias(dx, dy) == 0) == is_top_left(dx, dy), (dx, dy)
+    # (dx, dy) of an edge going counter-clockwise, y up: a left edge runs down, a bottom
+    # edge runs left to right; right and top edges (and everything else) are out
+    cases = {(0, -3): True, (2, -1): True, (-2, -1): True, (3, 0): True,   # left, bottom
+             (0, 3): False, (-2, 1): False, (2, 1): False, (-3, 0): False}  # right, top
+    for (dx, dy), inside in cases.items():
+        assert is_top_left(dx, dy) == inside, (dx, dy)
+        assert top_left_bias(dx, dy) == (0 if inside else -1), (dx, dy)
 
 
 # --- row spans (rasterize.row_span) ---------------------------------------------------------

@@ -2,7 +2,6 @@
 that ties them together, and a final picture that is exactly ``softxenon render``'s."""
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +12,8 @@ from softxenon.raster.pipeline import Pipeline
 from softxenon.scene import load_scene_or_obj
 from softxenon.shaders import PHONG
 from softxenon.stages import clip_draw, make_stage_images
+from conftest import REPO as ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 SIZE = (160, 120)
 STAGES = ["01_model_wireframe", "02_world_wireframe", "03_view_wireframe", "04_clip_space",
           "05_screen_triangles", "06_fill_rule_zoom", "07_depth_buffer", "08_perspective_vs_affine",

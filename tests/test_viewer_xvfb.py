@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 
 from softxenon import bench
+from conftest import REPO as ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 KEYCODE_KP_1 = "87"
 
 

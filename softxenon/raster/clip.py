@@ -3,7 +3,7 @@
 in   indices   uint32 (3T,)         three vertex indices per triangle (the IBO)
      clip      float64 (cap, 4)     clip positions; rows [0, N) from the vertex stage
      varyings  float32 (cap, V)
-out  tris      int64 (capT, 3)      the triangles to rasterize, as vertex indices
+out  tris      int32 (capT, 3)      the triangles to rasterize, as vertex indices
      clip, varyings                 new vertices made by clipping, appended after row N
      returns (triangles written, vertices in use), or (-1, -1) when a buffer is too
      small: the caller grows it and calls again (nothing is ever written out of bounds)

@@ -34,6 +34,8 @@ viewport sideways are not cut there, the rasterizer's bounding box simply stops 
 framebuffer edge.  The band only keeps fixed-point coordinates small enough for int64.
 """
 
+from softxenon.raster.jit import njit
+
 SUBPIXEL_BITS = 8
 SUBPIXEL = 1 << SUBPIXEL_BITS      # fixed-point units per pixel
 HALF_PIXEL = SUBPIXEL // 2         # pixel centres are at +0.5
@@ -48,10 +50,10 @@ FILTER_MIPMAP = 2
 FILTER_CODES = {"nearest": FILTER_NEAREST, "linear": FILTER_LINEAR, "mipmap": FILTER_MIPMAP}
 
 
-def is_top_left(dx: int, dy: int) -> bool:
+@njit(cache=True, inline="always")
+def is_top_left(dx, dy):
     """Fill rule for an edge of a counter-clockwise triangle in window space (y up), as
     llvmpipe applies it: going counter-clockwise, a left edge runs downwards (dy < 0)
     and a bottom edge runs left-to-right (dy == 0, dx > 0); centres on those are in.
-    (The name is the D3D/gallium one, whose y points down.)  Used by the rasterizer
-    (a jitted copy of this)."""
+    (The name is the D3D/gallium one, whose y points down.)"""
     return dy < 0 or (dy == 0 and dx > 0)

@@ -55,7 +55,7 @@ depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.progr
 
 import numpy as np
 
-from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
+from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL, is_top_left
 from softxenon.raster.bands import band_layout, band_rows_of
 from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import njit, njit_noalias
@@ -70,10 +70,9 @@ interpolate_varyings = None  # bound by program.link(): frag[k, i] from the weig
 
 @njit(cache=True, inline="always")
 def top_left_bias(dx, dy):
-    """0 for a bottom or left edge (a centre on it is inside), -1 otherwise (see conventions)."""
-    if dy < 0 or (dy == 0 and dx > 0):
-        return 0
-    return -1
+    """What the fill rule adds to an edge function: 0 for a bottom or left edge (a centre
+    on it is inside), -1 otherwise, so "inside" is E + bias >= 0 for every edge."""
+    return 0 if is_top_left(dx, dy) else -1
 
 
 @njit(cache=True, inline="always")

@@ -10,8 +10,8 @@ one numba compile instead of nine.
     TEXTURE         texture(tex, uv) alone, no lighting
     LOD             the mip level of detail lambda the texture unit computes, as a colour
     AMBIENT         ambient_term(u) alone               (shaders/lighting.py)
-    DIFFUSE         diffuse_term(N, P, u) alone
-    SPECULAR        specular_term(N, P, u) alone
+    DIFFUSE         diffuse_term(N, L, u) alone
+    SPECULAR        specular_term(N, L, V, u) alone
     UV_PERSPECTIVE  a checkerboard of the perspective-correct uv
     UV_AFFINE       the same checkerboard of uv interpolated linearly in screen space
 
@@ -33,7 +33,7 @@ from softxenon.raster.texture import level_of_detail
 from softxenon.shaders import ShaderProgram, Uniforms
 from softxenon.shaders.glsl import (clamp, mat3_mul, mat4_mul, mix, normal_of, normalize, njit, position_of,
                                     texture, uv_of)
-from softxenon.shaders.lighting import ambient_term, diffuse_term, specular_term
+from softxenon.shaders.lighting import ambient_term, diffuse_term, light_direction, specular_term, view_direction
 
 FLAT, NORMALS, TEXTURE, LOD, AMBIENT, DIFFUSE, SPECULAR, UV_PERSPECTIVE, UV_AFFINE = range(9)
 MODES = {"flat": FLAT, "normals": NORMALS, "texture": TEXTURE, "lod": LOD, "ambient": AMBIENT,
@@ -122,9 +122,10 @@ def debug_fragment(v, duv, u, tex):
         return (N[0] * 0.5 + 0.5, N[1] * 0.5 + 0.5, N[2] * 0.5 + 0.5)
     if mode == AMBIENT:
         return ambient_term(u)
+    L = light_direction(P, u)
     if mode == DIFFUSE:
-        return diffuse_term(N, P, u)
-    return specular_term(N, P, u)
+        return diffuse_term(N, L, u)
+    return specular_term(N, L, view_direction(P, u), u)
 
 
 DEBUG = ShaderProgram("debug", debug_vertex, debug_fragment, VARYINGS)

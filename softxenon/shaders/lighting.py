@@ -20,8 +20,19 @@ def ambient_term(u):
 
 
 @shader_function
-def diffuse_term(N, P, u):
-    L = normalize(sub(u.light_position, P))
+def light_direction(P, u):
+    """L: the unit vector from the surface point P to the point light."""
+    return normalize(sub(u.light_position, P))
+
+
+@shader_function
+def view_direction(P, u):
+    """V: the unit vector from P to the camera."""
+    return normalize(sub(u.view_position, P))
+
+
+@shader_function
+def diffuse_term(N, L, u):
     return scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), ZERO))
 
 
@@ -32,20 +43,14 @@ def phong_power(x, shininess):
 
 
 @shader_function
-def specular_term(N, P, u):
-    L = normalize(sub(u.light_position, P))
-    V = normalize(sub(u.view_position, P))
+def specular_term(N, L, V, u):
     R = reflect(neg(L), N)
     return scale(mul(u.light_specular, u.specular), phong_power(dot(R, V), u.shininess))
 
 
 @shader_function
 def illuminate(N, P, u):
-    """ambient + diffuse + specular at world position P with unit normal N (the three
-    terms above, with L computed once)."""
-    L = normalize(sub(u.light_position, P))
-    V = normalize(sub(u.view_position, P))
-    R = reflect(neg(L), N)
-    diffuse = scale(mul(u.light_diffuse, u.diffuse), max(dot(N, L), ZERO))
-    specular = scale(mul(u.light_specular, u.specular), phong_power(dot(R, V), u.shininess))
-    return add(add(ambient_term(u), diffuse), specular)
+    """ambient + diffuse + specular at world position P with unit normal N."""
+    L = light_direction(P, u)
+    V = view_direction(P, u)
+    return add(add(ambient_term(u), diffuse_term(N, L, u)), specular_term(N, L, V, u))
