@@ -63,8 +63,10 @@ def test_empty_soup():
     assert unique.shape == (0, 8) and indices.shape == (0,) and indices.dtype == np.uint32
 
 
-# Few distinct values so that duplicates (and -0.0 / NaN collisions) are common.
-_values = st.sampled_from([0.0, -0.0, 1.0, -1.5, 0.25, float("nan"), float("inf"), 3e38])
+# Few distinct values so that duplicates (and -0.0 / NaN collisions) are common; each one
+# exactly a float32 (hypothesis refuses elements the dtype cannot hold, e.g. 3e38).
+_values = st.sampled_from([float(np.float32(v)) for v in
+                           (0.0, -0.0, 1.0, -1.5, 0.25, float("nan"), float("inf"), 3e38)])
 
 
 @settings(max_examples=200, deadline=None)
