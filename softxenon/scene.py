@@ -19,13 +19,14 @@ import numpy as np
 
 from softxenon import transforms
 from softxenon.errors import SceneError, TextureError
+from softxenon.paths import asset
 
 SHADINGS = ("phong", "gouraud")
 FILTERS = ("nearest", "linear", "mipmap")
 DEFAULT_MATERIAL = dict(ambient=(0.1, 0.1, 0.1), diffuse=(0.7, 0.7, 0.7), specular=(0.5, 0.5, 0.5), shininess=32.0)
 MAX_SIZE = 16384  # a framebuffer side; larger is refused rather than exhausting memory
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
+ASSETS = asset()  # the bundled data, in a checkout or an installed wheel
 DEFAULT_SCENE = ASSETS / "xenon" / "scene.toml"
 LIGHT_MARKER = ASSETS / "light.obj"
 
