@@ -41,6 +41,17 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def version() -> str:
+    """The installed distribution's version; a checkout that is not installed: __version__."""
+    from importlib.metadata import PackageNotFoundError, version as dist_version
+
+    try:
+        return dist_version("softxenon")
+    except PackageNotFoundError:
+        from softxenon import __version__
+        return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="softxenon",
@@ -51,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="run the pipeline as plain Python (slow; for stepping through it in a debugger)",
     )
+    parser.add_argument("--version", action="version", version=f"softxenon {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module_name, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -71,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     # --no-jit must take effect before numba is imported anywhere.
     if "--no-jit" in argv:
         os.environ["NUMBA_DISABLE_JIT"] = "1"
-    known = set(COMMANDS) | {"-h", "--help"}
+    known = set(COMMANDS) | {"-h", "--help", "--version"}
     if not any(a in known for a in argv):
         argv.insert(len([a for a in argv if a == "--no-jit"]), "view")
     parser = build_parser()
