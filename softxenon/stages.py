@@ -263,13 +263,6 @@ def _wire(canvas, fit, p2, depth, edges, colour):
     canvas.lines(seg, _shade(colour, t[order]), width=0.5)
 
 
-def setup_buffers(n_vertices, n_triangles):
-    """Output arrays for raster/setup.py: setup_triangles (per vertex, then per triangle)."""
-    n_vertices, n_triangles = max(n_vertices, 1), max(n_triangles, 1)
-    return [np.zeros((n_vertices, 2), np.int32), np.zeros(n_vertices), np.zeros(n_vertices),
-            np.zeros((n_triangles, 3), np.int64), np.zeros((n_triangles, 4), np.int32)]
-
-
 def clip_draw(mvp, d):
     """The vertex and clip stages on one draw's positions: (clip positions with the new
     vertices appended, the triangles that leave the clip stage, the count of original
@@ -284,7 +277,7 @@ def clip_draw(mvp, d):
         clip = np.zeros((cap_v, 4))
         clip[:n] = positions
         var = np.zeros((cap_v, 1), np.float32)
-        tris = np.zeros((cap_t, 3), np.int64)
+        tris = np.zeros((cap_t, 3), np.int32)  # as the pipeline allocates
         n_tris, _ = clip_triangles(d.indices, n, clip, var, tris)
         if n_tris >= 0:
             return clip, tris[:n_tris], n
@@ -712,7 +705,7 @@ def screen_triangles(ctx, shared):
     """Setup: each triangle a flat random colour, through the debug program's FLAT mode,
     plus a zoomed crop that shows the top-left fill rule on a shared edge."""
     from softxenon.raster.pipeline import DrawStats, Pipeline
-    from softxenon.raster.setup import CULL_BACK, CULL_NONE, setup_triangles
+    from softxenon.raster.setup import CULL_BACK, CULL_NONE, setup_triangles, triangle_buffers
     from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
 
     W, H = ctx.width, ctx.height
@@ -741,9 +734,9 @@ def screen_triangles(ctx, shared):
         # the same stages by hand, once more with back faces culled, to count them
         clip, tris, n = clip_draw(ctx.projection @ ctx.view @ d.model, d)
         n_tris = len(tris)
-        bufs = setup_buffers(len(clip), n_tris)
-        kept = setup_triangles(tris, n_tris, clip, W, H, CULL_NONE, *bufs)
-        front = setup_triangles(tris, n_tris, clip, W, H, CULL_BACK, *bufs)
+        out = triangle_buffers(len(clip), n_tris)
+        kept = setup_triangles(tris, n_tris, clip, W, H, CULL_NONE, out)
+        front = setup_triangles(tris, n_tris, clip, W, H, CULL_BACK, out)
         setup_counts["kept"] += kept
         setup_counts["back"] += kept - front
         flat[di] = (first, clip[:n])
@@ -792,7 +785,7 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
         if d.unlit:
             continue
         first, clip = flat[di]
-        tri = np.asarray(d.indices, np.int64).reshape(-1, 3)
+        tri = np.asarray(d.indices, np.int32).reshape(-1, 3)
         e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
         owner = np.tile(np.arange(len(tri)), 3)
         e.sort(axis=1)
@@ -828,7 +821,7 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
 
 def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
     from softxenon.raster.pipeline import Pipeline
-    from softxenon.raster.setup import CULL_NONE, setup_triangles
+    from softxenon.raster.setup import CULL_NONE, setup_triangles, triangle_buffers
     from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
 
     W, H = ctx.width, ctx.height
@@ -838,15 +831,15 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
             caption="No two visible triangles share an edge long enough to zoom in on at this size.")
     x0, y0 = choice["crop"]
     d = ctx.draws[choice["draw"]]
-    tri = np.asarray(d.indices, np.int64).reshape(-1, 3)
+    tri = np.asarray(d.indices, np.int32).reshape(-1, 3)
     pair = tri[list(choice["tris"])]
     # the two triangles through the real setup stage: their snapped window coordinates
     n = len(d.vertices)
     clip = np.zeros((n, 4))
     clip[:] = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
-    bufs = setup_buffers(n, 2)
-    kept = setup_triangles(pair, 2, clip, W, H, CULL_NONE, *bufs)
-    win_xy, vid = bufs[0], bufs[3]
+    out = triangle_buffers(n, 2)
+    kept = setup_triangles(pair, 2, clip, W, H, CULL_NONE, out)
+    win_xy, vid = out.win_xy, out.vid
     xy = win_xy[vid[:kept]] / 256.0  # (kept, 3, 2): each triangle's snapped corners
     # each of the two drawn alone, as rasterkit.coverage does: who covers which pixel centre
     alone = Pipeline(W, H)

@@ -11,7 +11,7 @@ from rasterkit import TEXTURED, UNLIT, WHITE, clip_uniforms, coverage, draw, ver
 from softxenon import transforms
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.pipeline import Pipeline
-from softxenon.raster.setup import setup_triangles
+from softxenon.raster.setup import setup_triangles, triangle_buffers
 from softxenon.raster.texture import (build_texture, level_of_detail, level_size, pack_texels, sample_linear,
                                       sample_nearest, texture, unpack_texels)
 
@@ -34,10 +34,10 @@ def test_vertex_lands_on_expected_pixel_centre():
 
 def test_setup_snaps_to_subpixels_and_maps_depth():
     clip = np.array([[0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.5, 1.0], [0.0, 1.0, -1.0, 1.0]])
-    tris = np.array([[0, 1, 2]], np.int64)
-    win_xy = np.zeros((3, 2), np.int32); win_z = np.zeros(3); win_iw = np.zeros(3)
-    vid = np.zeros((1, 3), np.int64); bbox = np.zeros((1, 4), np.int32)
-    kept = setup_triangles(tris, 1, clip, 8, 4, 0, win_xy, win_z, win_iw, vid, bbox)
+    tris = np.array([[0, 1, 2]], np.int32)
+    out = triangle_buffers(3, 1)
+    kept = setup_triangles(tris, 1, clip, 8, 4, 0, out)
+    win_xy, win_z, win_iw, vid, bbox = out.win_xy, out.win_z, out.win_iw, out.vid, out.bbox
     assert kept == 1 and vid[0].tolist() == [0, 1, 2]
     assert win_xy.tolist() == [[4 * 256, 2 * 256], [8 * 256, 2 * 256], [4 * 256, 4 * 256]]
     assert win_z.tolist() == [0.5, 0.75, 0.0]   # z_window = z_ndc / 2 + 1/2
@@ -49,9 +49,7 @@ def test_setup_turns_clockwise_triangles_and_compacts_in_place():
     # triangle 0 is degenerate, triangle 1 clockwise: one kept, re-ordered, written over row 0
     clip = np.array([[0.0, 0.0, 0.0, 1.0], [0.5, 0.0, 0.0, 1.0], [0.0, 0.5, 0.0, 1.0]])
     tris = np.array([[0, 0, 1], [0, 2, 1]], np.int32)
-    win_xy = np.zeros((3, 2), np.int32); win_z = np.zeros(3); win_iw = np.zeros(3)
-    bbox = np.zeros((2, 4), np.int32)
-    kept = setup_triangles(tris, 2, clip, 8, 8, 0, win_xy, win_z, win_iw, tris, bbox)
+    kept = setup_triangles(tris, 2, clip, 8, 8, 0, triangle_buffers(3, 2)._replace(vid=tris))
     assert kept == 1 and tris[0].tolist() == [0, 1, 2]
 
 
@@ -72,7 +70,7 @@ def _clip(clip_positions, indices, n_var=1):
     n = len(clip_positions)
     clip = np.zeros((n + 32, 4)); clip[:n] = clip_positions
     var = np.zeros((n + 32, n_var), np.float32); var[:n, 0] = np.arange(n)
-    tris = np.zeros((32, 3), np.int64)
+    tris = np.zeros((32, 3), np.int32)  # the dtypes the pipeline passes
     nt, nv = clip_triangles(np.asarray(indices, np.uint32), n, clip, var, tris)
     return tris[:nt], clip[:nv], var[:nv]
 

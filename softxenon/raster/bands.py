@@ -7,17 +7,27 @@ on the number of threads.  Each thread clears its own bands, rasterizes into the
 reads them back (``clear_bands``, ``bands_to_image``, ``bands_to_rgba``): no two threads
 ever write the same pixel.
 
-in   bbox     int32 (T, 4)   x0, y0, x1, y1 per kept triangle (setup stage)
-out  starts   int64 (BANDS + 1,), lists int32: band b's triangles are
-              lists[starts[b]:starts[b + 1]]
-     extent   int64 (4,)     the box around all the triangles' boxes
+in   the set-up triangles (setup.Triangles: their bounding boxes)
+out  Bins (below)
+
+A thread's ``share`` is (first_band, band_step): it takes bands first_band,
+first_band + band_step, ...
 """
+
+from typing import NamedTuple
 
 import numpy as np
 
 from softxenon.raster.jit import njit, njit_noalias
 
 BANDS = 32  # row bands, shared out between threads
+
+
+class Bins(NamedTuple):
+    """Each row band's triangles, in submission order."""
+    starts: np.ndarray      # int64 (BANDS + 1,): band b's triangles are lists[starts[b]:starts[b + 1]]
+    lists: np.ndarray       # int32: indices of set-up triangles
+    extent: np.ndarray      # int64 (4,): x0, y0, x1, y1, the box around all the triangles' boxes
 
 
 @njit(cache=True, inline="always")
@@ -35,13 +45,14 @@ def band_rows_of(band, band_rows, height):
 
 
 @njit(cache=True, nogil=True)
-def bin_triangles(kept, bbox, height, starts, lists, extent):
-    """Sort triangles into the row bands their boxes touch, keeping submission order (a
-    counting sort): band b's triangles are lists[starts[b]:starts[b + 1]], so a band's
-    raster loop visits only its own.  Returns the number of entries needed; when that is
-    more than ``lists`` holds, nothing is written to it and the caller grows it.  Also
-    ``extent`` = (x0, y0, x1, y1), the box around all the boxes (mark_owners looks no
-    further)."""
+def bin_triangles(tris, height, bins):
+    """Sort the set-up triangles into the row bands their boxes touch, keeping submission
+    order (a counting sort), so a band's raster loop visits only its own.  Returns the
+    number of entries needed; when that is more than ``bins.lists`` holds, nothing is
+    written to it and the caller grows it.  Also sets ``bins.extent`` (mark_owners looks
+    no further)."""
+    kept, bbox = tris.kept, tris.bbox
+    starts, lists, extent = bins.starts, bins.lists, bins.extent
     n_bands, band_rows = band_layout(height)
     for b in range(n_bands + 1):
         starts[b] = 0
@@ -67,9 +78,9 @@ def bin_triangles(kept, bbox, height, starts, lists, extent):
 
 
 @njit(cache=True, nogil=True)
-def clear_bands(rgba, depth, packed, d, first_band, band_step):
-    """glClear of bands first_band, first_band + band_step, ...: a thread clears its own
-    bands just before pass 1 draws into them (Pipeline.clear)."""
+def clear_bands(rgba, depth, packed, d, share):
+    """glClear of a thread's share of the bands, just before pass 1 draws into them."""
+    first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
@@ -78,9 +89,10 @@ def clear_bands(rgba, depth, packed, d, first_band, band_step):
 
 
 @njit(cache=True, nogil=True)
-def bands_to_image(rgba, image, first_band, band_step):
-    """The read-back (convert_to_image) of bands first_band, first_band +
-    band_step, ... into the top-down ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
+def bands_to_image(rgba, image, share):
+    """The read-back (convert_to_image) of a thread's share of the bands into the top-down
+    ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
+    first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
@@ -89,10 +101,11 @@ def bands_to_image(rgba, image, first_band, band_step):
 
 
 @njit(cache=True, nogil=True)
-def bands_to_rgba(rgba, out, first_band, band_step):
-    """The read-back of bands first_band, first_band + band_step, ... as the framebuffer
-    stores them: bottom-up RGBA8 words, the bytes glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE)
-    returns (a copy; the viewer uploads it to its window texture as it is)."""
+def bands_to_rgba(rgba, out, share):
+    """The read-back of a thread's share of the bands as the framebuffer stores them:
+    bottom-up RGBA8 words, the bytes glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE) returns (a
+    copy; the viewer uploads it to its window texture as it is)."""
+    first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):

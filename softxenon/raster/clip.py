@@ -67,13 +67,47 @@ def is_finite_vertex(clip, i):
             and math.isfinite(clip[i, 2]) and math.isfinite(clip[i, 3]))
 
 
+@njit(cache=True, inline="always")
+def clip_polygon(k, poly, tmp, n, clip, varyings, n_verts):
+    """One Sutherland-Hodgman step: the polygon poly[:n] (vertex indices) clipped to plane
+    k, written back to poly, new vertices appended to clip and varyings from row n_verts.
+    Returns (the polygon's new size, n_verts), or (-1, n_verts) when the buffers are full."""
+    cap_v = clip.shape[0]
+    m = 0
+    for e in range(n):
+        i = poly[e]
+        j = poly[(e + 1) % n]
+        di = plane_distance(k, clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3])
+        dj = plane_distance(k, clip[j, 0], clip[j, 1], clip[j, 2], clip[j, 3])
+        if di >= 0.0:
+            tmp[m] = i
+            m += 1
+        if (di >= 0.0) != (dj >= 0.0):
+            if n_verts >= cap_v:
+                return -1, n_verts
+            # from the inside vertex towards the outside one
+            if di >= 0.0:
+                s, o, ds, do = i, j, di, dj
+            else:
+                s, o, ds, do = j, i, dj, di
+            f = ds / (ds - do)
+            for r in range(4):
+                clip[n_verts, r] = clip[s, r] + f * (clip[o, r] - clip[s, r])
+            for r in range(varyings.shape[1]):
+                varyings[n_verts, r] = varyings[s, r] + f * (varyings[o, r] - varyings[s, r])
+            tmp[m] = n_verts
+            m += 1
+            n_verts += 1
+    for e in range(m):
+        poly[e] = tmp[e]
+    return m, n_verts
+
+
 @njit(cache=True, nogil=True)
 def clip_triangles(indices, n_vertices, clip, varyings, tris):
     n_tris = 0
     n_verts = n_vertices
-    cap_v = clip.shape[0]
     cap_t = tris.shape[0]
-    n_var = varyings.shape[1]
     poly = [0] * MAX_POLY
     tmp = [0] * MAX_POLY
     # outcodes once per vertex (a vertex is shared by about six triangles)
@@ -106,34 +140,9 @@ def clip_triangles(indices, n_vertices, clip, varyings, tris):
         for k in range(N_PLANES):
             if (crossed >> k) & 1 == 0:
                 continue
-            m = 0
-            for e in range(n):
-                i = poly[e]
-                j = poly[(e + 1) % n]
-                di = plane_distance(k, clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3])
-                dj = plane_distance(k, clip[j, 0], clip[j, 1], clip[j, 2], clip[j, 3])
-                if di >= 0.0:
-                    tmp[m] = i
-                    m += 1
-                if (di >= 0.0) != (dj >= 0.0):
-                    if n_verts >= cap_v:
-                        return -1, -1
-                    # from the inside vertex towards the outside one
-                    if di >= 0.0:
-                        s, o, ds, do = i, j, di, dj
-                    else:
-                        s, o, ds, do = j, i, dj, di
-                    f = ds / (ds - do)
-                    for r in range(4):
-                        clip[n_verts, r] = clip[s, r] + f * (clip[o, r] - clip[s, r])
-                    for r in range(n_var):
-                        varyings[n_verts, r] = varyings[s, r] + f * (varyings[o, r] - varyings[s, r])
-                    tmp[m] = n_verts
-                    m += 1
-                    n_verts += 1
-            n = m
-            for e in range(n):
-                poly[e] = tmp[e]
+            n, n_verts = clip_polygon(k, poly, tmp, n, clip, varyings, n_verts)
+            if n < 0:
+                return -1, -1
             if n < 3:
                 break
         for e in range(1, n - 1):  # fan around the first vertex

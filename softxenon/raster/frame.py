@@ -62,9 +62,9 @@ class Workers:
         self.in_parallel([(job, int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])])
 
     def in_bands(self, job, threads=None):
-        """job(first_band, band_step) on each thread: thread k takes bands k, k + n, ..."""
+        """job(share) on each thread, share = (k, n): thread k takes bands k, k + n, ..."""
         n = threads or self.threads
-        return [job(0, 1)] if n == 1 else self.in_parallel([(job, k, n) for k in range(n)])
+        return [job((0, 1))] if n == 1 else self.in_parallel([(job, (k, n)) for k in range(n)])
 
 
 def geometry_of(draws, workers, geometry):
@@ -94,7 +94,7 @@ def geometry_of(draws, workers, geometry):
 def rasterize_frame(draws, fb, workers, owned_buffer, background=None, image=None, read_back=None):
     """Stage 4 for every draw of the frame, each thread in its own row bands: the clear to
     ``background`` (an RGBA8 word, or None), pass 1 of every draw, the owner marks, pass 2
-    of every draw, then ``read_back(fb.rgba, image, first_band, band_step)`` if asked.
+    of every draw, then ``read_back(fb.rgba, image, share)`` if asked.
     Fills each draw's stats.depth_passed and stats.fragments."""
     token0 = draws[0].token
     # owned[thread, offsets[k - token0] + t]: triangle t of the draw with token k owns a pixel
@@ -106,18 +106,17 @@ def rasterize_frame(draws, fb, workers, owned_buffer, background=None, image=Non
     owned = owned_buffer.get("owned", n * offsets[-1], (), np.uint8)[:n * offsets[-1]].reshape(n, -1)
     extent = frame_extent(draws)
 
-    def bands(first, step):
+    def bands(share):
+        first = share[0]
         if background is not None:
-            clear_bands(fb.rgba, fb.depth, background, DEPTH_CLEAR, first, step)
-        won = [rasterize_depth(d.kept, d.starts, d.lists, d.vid, d.win_xy, d.win_z, d.bbox, fb.depth, fb.ids,
-                               d.token, first, step) for d in draws]
-        mark_owners(fb.ids, token0, offsets, owned[first], extent, first, step)
-        shaded = [d.linked.draw_triangles(d.kept, d.starts, d.lists, d.vid, d.win_xy, d.win_iw, d.bbox,
-                                          d.varyings, d.uniforms, d.texture, fb.rgba, fb.ids, d.token,
+            clear_bands(fb.rgba, fb.depth, background, DEPTH_CLEAR, share)
+        won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.token, share) for d in draws]
+        mark_owners(fb.ids, token0, offsets, owned[first], extent, share)
+        shaded = [d.linked.draw_triangles(d.triangles, d.bins, d.uniforms, d.texture, fb.planes, d.token,
                                           owned[first, offsets[d.token - token0]:offsets[d.token - token0 + 1]],
-                                          first, step) for d in draws]
+                                          share) for d in draws]
         if image is not None:
-            read_back(fb.rgba, image, first, step)
+            read_back(fb.rgba, image, share)
         return won, shaded
 
     results = workers.in_bands(bands, n)
@@ -129,18 +128,20 @@ def rasterize_frame(draws, fb, workers, owned_buffer, background=None, image=Non
 def frame_extent(draws) -> np.ndarray:
     """The box (x0, y0, x1, y1) around every triangle of the frame: no pixel outside it
     holds one of this frame's tags."""
-    return np.array([min(int(d.extent[0]) for d in draws), min(int(d.extent[1]) for d in draws),
-                     max(int(d.extent[2]) for d in draws), max(int(d.extent[3]) for d in draws)], dtype=np.int64)
+    boxes = [d.bins.extent for d in draws]
+    return np.array([min(int(b[0]) for b in boxes), min(int(b[1]) for b in boxes),
+                     max(int(b[2]) for b in boxes), max(int(b[3]) for b in boxes)], dtype=np.int64)
 
 
 @njit(cache=True, nogil=True)
-def mark_owners(ids, token0, offsets, owned, extent, first_band, band_step):
+def mark_owners(ids, token0, offsets, owned, extent, share):
     """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
-    draw with token k that owns a pixel in bands first_band, first_band + band_step, ...
+    draw with token k that owns a pixel in a thread's share of the bands
     (tags of older frames have smaller tokens and are ignored).  Only the pixels inside
     ``extent`` = (x0, y0, x1, y1), the box around the frame's triangles, can hold one of
     this frame's tags: the rest is not read.  Clears ``owned`` first: the pipeline reuses
     it from frame to frame."""
+    first_band, band_step = share
     owned[:] = 0
     height = ids.shape[0]
     n_bands, band_rows = band_layout(height)

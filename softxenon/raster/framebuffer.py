@@ -12,6 +12,8 @@ bottom of the picture.  :meth:`Framebuffer.to_image` is the one place that flips
 top-down H x W x 3 uint8 image everything else uses.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from softxenon.raster.bands import bands_to_image, clear_bands
@@ -35,6 +37,13 @@ def rgba8(r, g, b):
     return unorm8(r) | (unorm8(g) << np.uint32(8)) | (unorm8(b) << np.uint32(16)) | np.uint32(0xFF000000)
 
 
+class Planes(NamedTuple):
+    """The framebuffer's planes, as the raster kernels take them (one argument)."""
+    rgba: np.ndarray        # uint32 (H, W): RGBA8, see above; row 0 is the bottom row
+    depth: np.ndarray       # float32 (H, W): window depth, tested with LESS
+    ids: np.ndarray         # int64 (H, W): the tag of the triangle that won the pixel (rasterize.py)
+
+
 class Framebuffer:
     def __init__(self, width: int, height: int):
         self.width, self.height = int(width), int(height)
@@ -43,13 +52,13 @@ class Framebuffer:
         # which triangle of which draw won each pixel's depth test (see rasterize.py);
         # tags only grow, so an old frame's tag never matches and this needs no clearing
         self.ids = np.zeros((self.height, self.width), dtype=np.int64)
+        self.planes = Planes(self.rgba, self.depth, self.ids)
 
     def clear(self, packed, in_bands=None):
         """glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT) to the RGBA8 word ``packed``
         (rgba8 of glClearColor's colour) and depth 1.  ``in_bands``, if given, runs
-        job(first_band, band_step) on each of the pipeline's threads (bands.py)."""
-        (in_bands or _all_bands)(lambda first, step: clear_bands(self.rgba, self.depth, packed, DEPTH_CLEAR,
-                                                                 first, step))
+        job(share) on each of the pipeline's threads (bands.py)."""
+        (in_bands or _all_bands)(lambda share: clear_bands(self.rgba, self.depth, packed, DEPTH_CLEAR, share))
 
     @property
     def color(self) -> np.ndarray:
@@ -62,9 +71,9 @@ class Framebuffer:
     def to_image(self, out: np.ndarray | None = None, in_bands=None) -> np.ndarray:
         """The colour buffer as a top-down (H, W, 3) uint8 image."""
         out = np.empty((self.height, self.width, 3), dtype=np.uint8) if out is None else out
-        (in_bands or _all_bands)(lambda first, step: bands_to_image(self.rgba, out, first, step))
+        (in_bands or _all_bands)(lambda share: bands_to_image(self.rgba, out, share))
         return out
 
 
 def _all_bands(job):
-    job(0, 1)
+    job((0, 1))

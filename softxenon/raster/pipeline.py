@@ -22,10 +22,10 @@ import numpy as np
 
 from softxenon.raster import frame
 from softxenon.raster import program as programs
-from softxenon.raster.bands import BANDS, bands_to_image, bands_to_rgba, bin_triangles
+from softxenon.raster.bands import BANDS, Bins, bands_to_image, bands_to_rgba, bin_triangles
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.framebuffer import Framebuffer, rgba8
-from softxenon.raster.setup import CULL_NONE, setup_triangles
+from softxenon.raster.setup import CULL_NONE, Triangles, setup_triangles
 
 
 @dataclass
@@ -71,15 +71,12 @@ class Draw:
     clip: np.ndarray = None     # 1. vertex: clip-space positions and varyings per vertex
     varyings: np.ndarray = None
     tris: np.ndarray = None     # 2. clip: the triangles' vertex indices
-    kept: int = 0               # 3. setup: the kept triangles (vid, bbox) and their
-    vid: np.ndarray = None      #    vertices in window space (win_xy, win_z, win_iw)
-    bbox: np.ndarray = None
-    win_xy: np.ndarray = None
-    win_z: np.ndarray = None
-    win_iw: np.ndarray = None
-    starts: np.ndarray = None   # binning: the triangles of each row band (bands.py)
-    lists: np.ndarray = None
-    extent: np.ndarray = None   # (x0, y0, x1, y1) around all its triangles' boxes
+    triangles: Triangles = None  # 3. setup: what the rasterizer reads
+    bins: Bins = None           #    and each row band's list of them
+
+    @property
+    def kept(self) -> int:
+        return self.triangles.kept if self.triangles is not None else 0
 
 
 class Pipeline:
@@ -181,7 +178,7 @@ class Pipeline:
             return
         self._apply_clear()
         if image is not None:
-            read_back(fb.rgba, image, 0, 1)
+            read_back(fb.rgba, image, (0, 1))
 
     def _take_clear(self):
         background, self._pending_clear = self._pending_clear, None
@@ -231,18 +228,15 @@ def setup_stage(d: Draw, width, height):
     """3. Perspective divide, viewport, culling and bounding boxes; then each row band's
     list of the triangles (bands.bin_triangles) for the rasterizer."""
     buf, cap_v = d.buffers, d.clip.shape[0]
-    d.win_xy = buf.get("win_xy", cap_v, (2,), np.int32)
-    d.win_z = buf.get("win_z", cap_v, (), np.float64)
-    d.win_iw = buf.get("win_iw", cap_v, (), np.float64)
-    d.vid = d.tris  # setup compacts the kept triangles in place
-    d.bbox = buf.get("bbox", d.tris.shape[0], (4,), np.int32)
-    d.kept = setup_triangles(d.tris, d.stats.triangles_clipped, d.clip, width, height, d.cull,
-                             d.win_xy, d.win_z, d.win_iw, d.vid, d.bbox)
+    out = Triangles(0, d.tris, buf.get("bbox", d.tris.shape[0], (4,), np.int32),  # vid: compacted in place
+                    buf.get("win_xy", cap_v, (2,), np.int32), buf.get("win_z", cap_v, (), np.float64),
+                    buf.get("win_iw", cap_v, (), np.float64), d.varyings)
+    d.triangles = out._replace(kept=setup_triangles(d.tris, d.stats.triangles_clipped, d.clip, width, height,
+                                                    d.cull, out))
     d.stats.triangles_set_up = d.kept
-    d.starts = buf.get("starts", BANDS + 1, (), np.int64)
-    d.lists = buf.get("lists", d.kept + 2 * BANDS, (), np.int32)
-    d.extent = buf.get("extent", 4, (), np.int64)
-    needed = bin_triangles(d.kept, d.bbox, height, d.starts, d.lists, d.extent)
-    if needed > d.lists.shape[0]:
-        d.lists = buf.get("lists", needed, (), np.int32)
-        bin_triangles(d.kept, d.bbox, height, d.starts, d.lists, d.extent)
+    d.bins = Bins(buf.get("starts", BANDS + 1, (), np.int64), buf.get("lists", d.kept + 2 * BANDS, (), np.int32),
+                  buf.get("extent", 4, (), np.int64))
+    needed = bin_triangles(d.triangles, height, d.bins)
+    if needed > d.bins.lists.shape[0]:
+        d.bins = d.bins._replace(lists=buf.get("lists", needed, (), np.int32))
+        bin_triangles(d.triangles, height, d.bins)

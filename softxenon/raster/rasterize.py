@@ -53,10 +53,12 @@ Testing depth before shading is legal because the shaders neither discard nor wr
 depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.program`.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
-from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL, is_top_left
 from softxenon.raster.bands import band_layout, band_rows_of
+from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL, is_top_left
 from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
@@ -76,14 +78,15 @@ def top_left_bias(dx, dy):
 
 
 @njit(cache=True, inline="always")
-def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
-    """Perspective-correct (u, v) = varyings 0 and 1 at barycentrics l0, l1, l2."""
-    q0 = l0 * iw0
-    q1 = l1 * iw1
-    q2 = l2 * iw2
+def perspective_uv(l, iw, varyings, i):
+    """Perspective-correct (u, v) = varyings 0 and 1 of vertices i = (i0, i1, i2) at
+    barycentrics l = (l0, l1, l2), the vertices' 1 / w being iw."""
+    q0 = l[0] * iw[0]
+    q1 = l[1] * iw[1]
+    q2 = l[2] * iw[2]
     r = 1.0 / (q0 + q1 + q2)
-    u = (q0 * varyings[i0, 0] + q1 * varyings[i1, 0] + q2 * varyings[i2, 0]) * r
-    v = (q0 * varyings[i0, 1] + q1 * varyings[i1, 1] + q2 * varyings[i2, 1]) * r
+    u = (q0 * varyings[i[0], 0] + q1 * varyings[i[1], 0] + q2 * varyings[i[2], 0]) * r
+    v = (q0 * varyings[i[0], 1] + q1 * varyings[i[1], 1] + q2 * varyings[i[2], 1]) * r
     return u, v
 
 
@@ -135,10 +138,13 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
 
 
 @njit_noalias(cache=True, nogil=True, error_model="numpy")
-def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, token, first_band, band_step):
-    """Pass 1: coverage (edge functions, fill rule) and the depth test, for bands
-    first_band, first_band + band_step, ... of the framebuffer's rows.  The loop over a
-    row's pixels has no branch LLVM cannot turn into a mask: it runs 8 pixels at a time."""
+def rasterize_depth(tris, bins, fb, token, share):
+    """Pass 1: coverage (edge functions, fill rule) and the depth test of the draw's set-up
+    triangles (binned in ``bins``) in a thread's share of the bands.  The pixel loop has
+    no branch LLVM cannot turn into a mask: it runs 8 pixels at a time."""
+    first_band, band_step = share
+    vid, bbox, win_xy, win_z, starts, lists = tris.vid, tris.bbox, tris.win_xy, tris.win_z, bins.starts, bins.lists
+    depth, ids = fb.depth, fb.ids
     height = depth.shape[0]
     n_bands, band_rows = band_layout(height)
     base = token << 32
@@ -164,9 +170,8 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
             z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
             tag = base | t
             step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
-            # the pixel loop takes the edge functions in float64: still exact (integers
-            # below 2**53, see conventions.GUARD_BAND), and a float multiply is one
-            # instruction where an int64 one is three
+            # the pixel loop takes the edge functions in float64: exact (integers below
+            # 2**53, see conventions.GUARD_BAND), and a float multiply is one instruction
             fs0, fs1, fs2 = float(step0), float(step1), float(step2)
             # z = l0 z0 + l1 z1 + l2 z2 is linear in x: along a row it is zr + zs * dx
             c0, c1 = (z0 - z2) * inv_area, (z1 - z2) * inv_area
@@ -198,6 +203,24 @@ def rasterize_depth(kept, starts, lists, vid, win_xy, win_z, bbox, depth, ids, t
 BATCH = 256  # fragments gathered before the shader runs over them (rasterize -> shade_batch)
 
 
+class Fragments(NamedTuple):
+    """The fragments of pass 2 waiting for the fragment shader, column i each (room of
+    them: a batch and a row, so a row always fits after a flush)."""
+    at_x: np.ndarray        # int64 (room,): the pixel
+    at_y: np.ndarray
+    weights: np.ndarray     # float32 (3, room): perspective-correct barycentrics
+    duvs: np.ndarray        # float64 (4, room): du/dx, dv/dx, du/dy, dv/dy (mipmaps only)
+    frag: np.ndarray        # float32 (V, room): the interpolated varyings
+    out: np.ndarray         # uint32 (room,): the RGBA8 colours shade_batch returns
+
+
+@njit(cache=True, inline="always")
+def fragment_queue(n_varyings, room):
+    return Fragments(np.empty(room, dtype=np.int64), np.empty(room, dtype=np.int64),
+                     np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float64),
+                     np.empty((n_varyings, room), dtype=np.float32), np.empty(room, dtype=np.uint32))
+
+
 def shade_batch(frag, duvs, n, u, tex, out):
     """The fragment shader over n gathered fragments: fragment i's varyings are column i
     of ``frag`` (one row per varying), its uv derivatives column i of ``duvs``.  Written
@@ -211,79 +234,68 @@ def shade_batch(frag, duvs, n, u, tex, out):
         out[i] = rgba8(r, g, b)  # as the RGBA8 buffer stores it (framebuffer.py)
 
 
-def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, tex, rgba, ids, token,
-                   owned, first_band, band_step):
+def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
+    """Pass 2, shading, of the draw's triangles in a thread's share of the bands.  Each
+    band walks its triangles in submission order and owns its rows' pixels: no write
+    races, and the image is the same whatever the number of threads.  A triangle's pixels
+    that it won in pass 1 are queued (queue_rows), their weights and varyings interpolated,
+    and every BATCH fragments shade_batch runs the shader and write_colours stores them."""
+    first_band, band_step = share
+    starts, lists, bbox, vid, varyings = bins.starts, bins.lists, tris.bbox, tris.vid, tris.varyings
+    rgba, ids = fb.rgba, fb.ids
     height, width = rgba.shape[0], rgba.shape[1]
-    mipmapped = filter_of(tex) == FILTER_MIPMAP  # a constant: compiled once per filter
-    # Pass 2, shading.  The framebuffer is cut into bands of rows; this call draws bands
-    # first_band, first_band + band_step, ... (one thread each, see frame.py).  A band
-    # walks its triangles (bin_triangles) in submission order and owns its rows' pixels:
-    # no write races, and the image is the same whatever the number of threads.
-    # Each triangle: the pixels it won in pass 1 are listed (queue_pixels), their
-    # perspective-correct weights and uv derivatives worked out (interpolate_fragments)
-    # and their varyings interpolated (interpolate_varyings), and they are queued; every
-    # BATCH fragments, shade_batch runs the shader and write_colours puts the colours in
-    # the framebuffer.
     n_bands, band_rows = band_layout(height)
-    base = token << 32
-    room = BATCH + width  # a row always fits after a flush
-    frag = np.empty((varyings.shape[1], room), dtype=np.float32)  # the queued fragments' varyings
-    duvs = np.zeros((4, room), dtype=np.float64)   # and uv derivatives (mipmaps only)
-    at_x = np.empty(room, dtype=np.int64)          # and pixels
-    at_y = np.empty(room, dtype=np.int64)
-    # perspective-correct barycentrics, worked out in float64 and kept as float32: the
-    # varyings (float32) are then interpolated 16 at a time (AVX-512), as a GPU does it
-    weights = np.empty((3, room), dtype=np.float32)
-    out = np.empty(room, dtype=np.uint32)          # the RGBA8 colours shade_batch returns
+    q = fragment_queue(varyings.shape[1], BATCH + width)
+    at_x, at_y, weights, duvs, frag, out = q
     queued = 0
     shaded = 0
     for band in range(first_band, n_bands, band_step):
         y_lo, y_end = band_rows_of(band, band_rows, height)
-        y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])  # int64: it goes into a 64-bit tag
             py0 = max(bbox[t, 1], y_lo)
-            py1 = min(bbox[t, 3], y_hi)
+            py1 = min(bbox[t, 3], y_end - 1)
             if py0 > py1 or not owned[t]:  # owned: it won a pixel of these bands (mark_owners)
                 continue
-            px0, px1 = bbox[t, 0], bbox[t, 2]
-            tag = base | t
-            first = queued  # this triangle's fragments are at first..queued
-            n = px1 - px0 + 1
-            wide = n >= SPAN_MIN  # only then trim the rows to the triangle (row_span)
-            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0) if wide \
-                else (0, 0, 0, 0, 0, 0, 0, 0, 0)
-            row0 += top_left_bias(b0, -a0)  # as in pass 1: inside when all three are >= 0
-            row1 += top_left_bias(b1, -a1)
-            row2 += top_left_bias(b2, -a2)
-            for py in range(py0, py1 + 1):
-                lo, hi = row_span(row0, row1, row2, a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL, n) if wide \
-                    else (0, n)
-                row0 += b0 * SUBPIXEL
-                row1 += b1 * SUBPIXEL
-                row2 += b2 * SUBPIXEL
-                if queued + n > room:  # full: shade what is queued
-                    interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
-                                          at_x, at_y, weights, duvs, mipmapped)
-                    interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
-                                         np.uint64(first), np.uint64(queued))
+            py = py0
+            while py <= py1:  # more than one pass only when the queue fills up
+                first = queued
+                py, queued = queue_rows(tris, t, py, py1, (token << 32) | t, ids, q, queued)
+                interpolate_fragments(tris, t, py0, first, queued, q, tex)
+                interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
+                                     np.uint64(first), np.uint64(queued))
+                if py <= py1 or queued >= BATCH:  # full, or a batch's worth
                     shade_batch(frag, duvs, queued, u, tex, out)
                     write_colours(out, at_y, at_x, queued, rgba)
                     shaded += queued
-                    queued = first = 0
-                queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, at_x, at_y, queued)
-            interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
-                                  at_x, at_y, weights, duvs, mipmapped)
-            interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
-                                 np.uint64(first), np.uint64(queued))
-            if queued >= BATCH:
-                shade_batch(frag, duvs, queued, u, tex, out)
-                write_colours(out, at_y, at_x, queued, rgba)
-                shaded += queued
-                queued = 0
+                    queued = 0
     shade_batch(frag, duvs, queued, u, tex, out)
     write_colours(out, at_y, at_x, queued, rgba)
     return shaded + queued
+
+
+@njit(cache=True, inline="always")
+def queue_rows(tris, t, py, py1, tag, ids, q, queued):
+    """Queue the pixels of triangle t's rows py..py1 whose tag is ``tag`` (they won pass 1),
+    until the queue has no room for the next row.  Returns (the next row, queued).  Rows
+    of SPAN_MIN pixels or more are trimmed to the triangle's span (row_span) first."""
+    px0, px1 = tris.bbox[t, 0], tris.bbox[t, 2]
+    n = px1 - px0 + 1
+    wide = n >= SPAN_MIN
+    a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(tris.win_xy, tris.vid, t, px0, py) if wide \
+        else (0, 0, 0, 0, 0, 0, 0, 0, 0)
+    row0 += top_left_bias(b0, -a0)  # as in pass 1: inside when all three are >= 0
+    row1 += top_left_bias(b1, -a1)
+    row2 += top_left_bias(b2, -a2)
+    room = q.at_x.shape[0]
+    while py <= py1 and queued + n <= room:
+        lo, hi = row_span(row0, row1, row2, a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL, n) if wide else (0, n)
+        row0 += b0 * SUBPIXEL
+        row1 += b1 * SUBPIXEL
+        row2 += b2 * SUBPIXEL
+        queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, q.at_x, q.at_y, queued)
+        py += 1
+    return py, queued
 
 
 @njit(cache=True, forceinline=True)
@@ -302,16 +314,18 @@ def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
 # "contract": multiply-adds fused (jit.py); the edge values stay exact, their products
 # being integers below 2**53
 @njit_noalias(cache=True, forceinline=True, error_model="numpy", fastmath={"contract"})
-def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at_x, at_y, weights, duvs,
-                          mipmapped):
+def interpolate_fragments(tris, t, py0, lo, hi, q, tex):
     """Perspective-correct weights (and uv derivatives, for a mipmapped texture) of queued
     fragments lo..hi, all of triangle t (interpolate_varyings then applies the weights to
     the varyings): loops over the fragments with no branch, which LLVM runs 8 at a time.
-    (px0, py0) is the pixel the edge functions are taken at.  noalias: its arrays never
-    overlap; the loop counters are unsigned, so no index can be negative."""
+    The edge functions are taken at (bbox x0, py0).  noalias: its arrays never overlap;
+    the loop counters are unsigned, so no index can be negative."""
     lo, hi = np.uint64(lo), np.uint64(hi)
+    vid, win_iw, varyings = tris.vid, tris.win_iw, tris.varyings
+    at_x, at_y, weights, duvs = q.at_x, q.at_y, q.weights, q.duvs
+    px0 = tris.bbox[t, 0]
     i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
-    a0, b0, a1, b1, a2, b2, e00, e10, e20 = edge_functions(win_xy, vid, t, px0, py0)
+    a0, b0, a1, b1, a2, b2, e00, e10, e20 = edge_functions(tris.win_xy, vid, t, px0, py0)
     inv_area = 1.0 / (e00 + e10 + e20)
     iw0, iw1, iw2 = win_iw[i0], win_iw[i1], win_iw[i2]
     # The edge functions in float64: still exact (integers below 2**53, see
@@ -331,7 +345,7 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
         weights[0, i] = q0 * s
         weights[1, i] = q1 * s
         weights[2, i] = q2 * s
-    if mipmapped:
+    if filter_of(tex) == FILTER_MIPMAP:  # a constant: compiled once per filter
         # uv derivatives across the 2x2 quad each pixel belongs to, as a GPU takes them
         # (the quad's other pixels need not be covered)
         for i in range(lo, hi):
@@ -340,16 +354,16 @@ def interpolate_fragments(t, px0, py0, lo, hi, vid, win_xy, win_iw, varyings, at
             qy = float((py & ~1) - py0)
             ea0 = e00 + (sa0 * qx + sb0 * qy)
             ea1 = e10 + (sa1 * qx + sb1 * qy)
-            ua, va = perspective_uv(ea0 * inv_area, ea1 * inv_area, 1.0 - (ea0 + ea1) * inv_area,
-                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+            ua, va = perspective_uv((ea0 * inv_area, ea1 * inv_area, 1.0 - (ea0 + ea1) * inv_area),
+                                    (iw0, iw1, iw2), varyings, (i0, i1, i2))
             eb0 = ea0 + sa0
             eb1 = ea1 + sa1
-            ub, vb = perspective_uv(eb0 * inv_area, eb1 * inv_area, 1.0 - (eb0 + eb1) * inv_area,
-                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+            ub, vb = perspective_uv((eb0 * inv_area, eb1 * inv_area, 1.0 - (eb0 + eb1) * inv_area),
+                                    (iw0, iw1, iw2), varyings, (i0, i1, i2))
             ec0 = ea0 + sb0
             ec1 = ea1 + sb1
-            uc, vc = perspective_uv(ec0 * inv_area, ec1 * inv_area, 1.0 - (ec0 + ec1) * inv_area,
-                                    iw0, iw1, iw2, varyings, i0, i1, i2)
+            uc, vc = perspective_uv((ec0 * inv_area, ec1 * inv_area, 1.0 - (ec0 + ec1) * inv_area),
+                                    (iw0, iw1, iw2), varyings, (i0, i1, i2))
             duvs[0, i] = ub - ua
             duvs[1, i] = vb - va
             duvs[2, i] = uc - ua

@@ -1,17 +1,10 @@
 """Stage 3, triangle setup: perspective divide, viewport transform, culling, bounding box.
 
-in   tris      int (T, 3)          vertex indices from the clip stage
+in   tris      int32 (T, 3)        vertex indices from the clip stage
      clip      float64 (cap, 4)    clip-space positions
      width, height                 the viewport (the whole framebuffer)
      cull      0 none, 1 back faces (counter-clockwise in window space is the front)
-out  per vertex (rows up to the largest index a triangle uses; arrays of >= cap rows):
-     win_xy    int32 (cap, 2)      window coordinates in 1/256 pixel (y up)
-     win_z     float64 (cap,)      window depth in [0, 1]
-     win_iw    float64 (cap,)      1 / w_clip, for perspective-correct interpolation
-     per kept triangle (rows [0, kept); returns kept):
-     vid       int (T, 3)          vertex indices, re-ordered so every triangle is CCW;
-                                   may be ``tris`` itself (rows are only moved forward)
-     bbox      int32 (T, 4)        x0, y0, x1, y1: the pixels whose centres may be inside
+out  a Triangles (below) whose arrays it fills; returns kept, the triangles kept
 
 The divide and the viewport transform run once per vertex (a mesh's triangles share
 their vertices) and the rasterizer reads them through ``vid``: a triangle costs 28 bytes
@@ -20,6 +13,8 @@ and triangles whose box holds no pixel centre are rejected, so the rasterizer ne
 sees them.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, SUBPIXEL_BITS
@@ -27,6 +22,26 @@ from softxenon.raster.jit import njit
 
 CULL_NONE = 0
 CULL_BACK = 1
+
+
+class Triangles(NamedTuple):
+    """The set-up triangles, what the rasterizer reads (numba takes it as one argument)."""
+    kept: int               # triangles kept: rows [0, kept) of vid and bbox
+    vid: np.ndarray         # int32 (T, 3): vertex indices, every triangle counter-clockwise
+    bbox: np.ndarray        # int32 (T, 4): x0, y0, x1, y1, the pixels whose centres may be inside
+    win_xy: np.ndarray      # int32 (cap, 2): window coordinates per vertex, 1/256 pixel, y up
+    win_z: np.ndarray       # float64 (cap,): window depth in [0, 1]
+    win_iw: np.ndarray      # float64 (cap,): 1 / w_clip, for perspective correction
+    varyings: np.ndarray    # float32 (cap, V): the vertices' varyings (vertex and clip stages)
+
+
+def triangle_buffers(n_vertices, n_triangles, varyings=None) -> Triangles:
+    """Zeroed output arrays for setup_triangles, in the dtypes the pipeline uses (for
+    running the stage on its own: the tests, the teaching pictures)."""
+    n_vertices, n_triangles = max(n_vertices, 1), max(n_triangles, 1)
+    return Triangles(0, np.zeros((n_triangles, 3), np.int32), np.zeros((n_triangles, 4), np.int32),
+                     np.zeros((n_vertices, 2), np.int32), np.zeros(n_vertices), np.zeros(n_vertices),
+                     np.zeros((n_vertices, 0), np.float32) if varyings is None else varyings)
 
 
 @njit(cache=True)
@@ -47,12 +62,15 @@ def viewport_transform(clip, n, width, height, win_xy, win_z, win_iw):
 
 
 @njit(cache=True, nogil=True)
-def setup_triangles(tris, n_tris, clip, width, height, cull, win_xy, win_z, win_iw, vid, bbox):
+def setup_triangles(tris, n_tris, clip, width, height, cull, out):
+    """Set up rows [0, n_tris) of ``tris`` into ``out`` (a Triangles; its ``kept`` is not
+    read, and its ``vid`` may be ``tris`` itself: rows only move forward).  Returns kept."""
+    vid, bbox, win_xy = out.vid, out.bbox, out.win_xy
     n_used = 0
     for t in range(n_tris):
         for k in range(3):
             n_used = max(n_used, tris[t, k] + 1)
-    viewport_transform(clip, n_used, width, height, win_xy, win_z, win_iw)
+    viewport_transform(clip, n_used, width, height, win_xy, out.win_z, out.win_iw)
     kept = 0
     for t in range(n_tris):
         i0, i1, i2 = tris[t, 0], tris[t, 1], tris[t, 2]  # read before vid (maybe tris) is written
