@@ -16,6 +16,7 @@ final picture is exactly what ``softxenon render`` makes.
 The modules, in the order a picture is made:
 
     command.py    the command, and the list of picture makers in pipeline order
+    captions.py   every picture's title, code names and caption (docs/pipeline.md quotes them)
     context.py    the scene prepared once, and the stage calls the pictures share
     geometry.py   model, world, view and clip space, screen triangles, the fill rule
     pixels.py     depth, interpolation, normals, texture, lighting, the final image

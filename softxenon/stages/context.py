@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from softxenon.stages.canvas import PALETTE, label
+from softxenon.stages.captions import CAPTIONS
 
 
 @dataclass
@@ -18,6 +19,15 @@ class StageImage:
     caption: str         # plain text
     image: np.ndarray    # (H, W, 3) uint8, top row first
     extra: dict = field(default_factory=dict)  # numbers the caption quotes, for tests
+
+
+def stage_image(name, image, extra=None, text=None, **values) -> StageImage:
+    """The picture ``name`` with its title, code and caption from captions.CAPTIONS, the
+    placeholders filled from ``values``; ``text`` replaces the caption's own text."""
+    words = CAPTIONS[name]
+    caption = words.caption(**values) if text is None else text
+    return StageImage(name + ".png", words.title, words.code_names(**values), caption, image,
+                      extra={} if extra is None else extra)
 
 
 def transform(matrix, points) -> np.ndarray:

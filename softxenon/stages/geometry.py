@@ -8,7 +8,9 @@ import numpy as np
 
 from softxenon.errors import SoftxenonError
 from softxenon.stages.canvas import Canvas, Fit, label, mesh_edges, wire
-from softxenon.stages.context import StageImage, clip_draw, setup_buffers, transform
+from softxenon.raster.conventions import GUARD_BAND, SUBPIXEL
+from softxenon.stages.captions import NO_SHARED_EDGE
+from softxenon.stages.context import clip_draw, setup_buffers, stage_image, transform
 
 
 def model_space(ctx, shared):
@@ -50,14 +52,7 @@ def model_space(ctx, shared):
             canvas.line((x0, y0), (x0, y0 + ch), (60, 62, 75))
         if i >= cols:
             canvas.line((x0, y0), (x0 + cw, y0), (60, 62, 75))
-    return StageImage(
-        "model_wireframe.png", "Model space",
-        ["softxenon/obj.py: load_obj", "softxenon/raster/vertex.py: transform_points"],
-        f"Every mesh of the scene as its OBJ file stores it, in its own coordinates, before any "
-        f"placement: the vertex positions (x y z of the indexed VBO) with the model's own axes at its "
-        f"origin, each mesh scaled to fit its cell (r is its radius in model units; v unique vertices, "
-        f"t triangles).  Seen from a fixed orthographic 3/4 view; nearer edges are brighter.",
-        canvas.image())
+    return stage_image("model_wireframe", canvas.image())
 
 
 def _frustum_world(ctx, depth):
@@ -136,15 +131,7 @@ def world_space(ctx, shared):
     for i, name in enumerate(framed[:8]):
         canvas.text((4, 4 + i * (canvas.text_size + 2)), name, ctx.colour_of(name), box=True)
     shared["frustum_depth"] = depth
-    return StageImage(
-        "world_wireframe.png", "World space",
-        ["softxenon/transforms.py: model_matrix", "softxenon/raster/vertex.py: transform_points"],
-        f"Every object after its model matrix (model = T * Rz * Ry * Rx * S): one shared world, "
-        f"seen by an observer above and behind the scene's camera.  White: the camera's view frustum, "
-        f"drawn from the near plane ({cam.near:g}) to {depth:.3g} units (the far plane is at {cam.far:g}); "
-        f"the yellow dot is the light; red, green, blue are the world's x, y, z axes.  Framed on the "
-        f"objects listed top left; larger backdrops run off the picture.",
-        canvas.image())
+    return stage_image("world_wireframe", canvas.image(), near=cam.near, depth=depth, far=cam.far)
 
 
 def view_space(ctx, shared):
@@ -180,14 +167,7 @@ def view_space(ctx, shared):
     canvas.dot(lp, 3, (255, 240, 120))
     canvas.text((lp[0] + 5, lp[1]), "light", (255, 240, 120), anchor="lm", box=True)
     canvas.text((W - 4, 4), "view space, from above (y towards you)", anchor="ra", box=True)
-    return StageImage(
-        "view_wireframe.png", "View (eye) space",
-        ["softxenon/transforms.py: look_at", "softxenon/raster/vertex.py: transform_points"],
-        "The same objects after the view matrix (glm's lookAt): now the camera sits at the origin and "
-        "looks down its -z axis, with x to its right and y up, so the frustum (white wedge; the short "
-        "line near the camera is the near plane) is symmetric about the view direction.  Seen from "
-        "above: x across, -z up the picture; brighter edges are higher (larger y).",
-        canvas.image())
+    return stage_image("view_wireframe", canvas.image())
 
 
 def clip_space(ctx, shared):
@@ -263,22 +243,9 @@ def clip_space(ctx, shared):
     for i, (col, s) in enumerate(legend):
         canvas.text((4, H - 4 - (len(legend) - 1 - i) * (canvas.text_size + 3)), s, col, anchor="ld", box=True)
     canvas.text((W - 4, 4), f"NDC x/w, y/w; near plane moved to w = {demo_near:.3g}", anchor="ra", box=True)
-    shared["clip_counts"] = counts
-    return StageImage(
-        "clip_space.png", "Clip space and clipping",
-        ["softxenon/raster/vertex.py: transform_points", "softxenon/raster/clip.py: clip_triangles",
-         "softxenon/raster/clip.py: outcode"],
-        f"Clip space after projection * view * model, shown divided by w (NDC): the white box is the "
-        f"frustum's side planes, |x| <= w and |y| <= w.  In this scene clip_triangles passes "
-        f"{real['out']} of {real['tris']} triangles on and makes {real['made']} by cutting: nothing crosses "
-        f"the near plane (w = {cam.near:g}), and the side planes are a guard band {4:g} times the viewport "
-        f"(conventions.GUARD_BAND), so triangles poking out sideways are left for the rasterizer's "
-        f"bounding box.  To show the stage at work, this picture moves the near plane to w = "
-        f"{demo_near:.3g}, through the nearest object: red are the triangles clip_triangles makes from "
-        f"the {counts['cut']} it cuts (the open edge is the near plane), blue outlines the "
-        f"{counts['dropped']} it drops whole (all in front of the near plane), grey the "
-        f"{counts['whole']} it passes on untouched.",
-        canvas.image(), extra=dict(real=real, demo=counts, demo_near=demo_near))
+    return stage_image("clip_space", canvas.image(), extra=dict(real=real, demo=counts, demo_near=demo_near),
+                       passed=real["out"], triangles=real["tris"], made=real["made"], near=cam.near,
+                       guard_band=GUARD_BAND, demo_near=demo_near, **counts)
 
 
 def screen_triangles(ctx, shared):
@@ -332,27 +299,15 @@ def screen_triangles(ctx, shared):
     zoom = max(3, W // 20)
     cw, ch = math.ceil(W / zoom), math.ceil(H / zoom)
     choice = _pick_shared_edge(ctx, flat, ids, cw, ch)
-    crop_img, crop_info = _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe)
+    zoomed = _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch)
     canvas = Canvas(W, H, image=image)
     if choice is not None:
         x0, y0 = choice["crop"]
         canvas.rect(x0 - 0.5, H - y0 - ch - 0.5, x0 + cw + 0.5, H - y0 + 0.5, (255, 255, 255), width=1.5)
         canvas.text((x0 + cw + 3, H - y0 - ch / 2), "zoomed next", anchor="lm", box=True)
-    main = StageImage(
-        "screen_triangles.png", "Screen space: triangle setup",
-        ["softxenon/raster/setup.py: setup_triangles", "softxenon/raster/rasterize.py: draw_triangles",
-         "softxenon/shaders/debug.py: debug_fragment (FLAT)"],
-        f"Every triangle in one flat random colour, after the perspective divide (x/w, y/w, z/w) and "
-        f"the viewport transform to window pixels, snapped to 1/256 pixel.  setup_triangles took "
-        f"{stats.triangles_clipped} triangles from the clip stage and set up {stats.triangles_set_up} "
-        f"(the rest have zero area after snapping or cover no pixel centre); {setup_counts['back']} of "
-        f"them face away from the camera (clockwise on screen) and would be culled with --cull.  "
-        f"{stats.fragments} fragments passed the depth test.  The white box is the crop of the next picture.",
-        canvas.image(), extra=dict(stats=stats, setup=setup_counts))
-    zoomed = StageImage(
-        "fill_rule_zoom.png", "Rasterization: the fill rule on a shared edge",
-        ["softxenon/raster/rasterize.py: draw_triangles", "softxenon/raster/rasterize.py: top_left_bias"],
-        crop_info.pop("caption"), crop_img, extra=crop_info)
+    main = stage_image("screen_triangles", canvas.image(), extra=dict(stats=stats, setup=setup_counts),
+                       subpixel=SUBPIXEL, clipped=stats.triangles_clipped, set_up=stats.triangles_set_up,
+                       back=setup_counts["back"], fragments=stats.fragments)
     return [main, zoomed]
 
 
@@ -399,7 +354,7 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
     return best
 
 
-def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
+def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch):
     from softxenon.raster.pipeline import Pipeline
     from softxenon.raster.setup import CULL_NONE, setup_triangles
     from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
@@ -407,8 +362,8 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
     W, H = ctx.width, ctx.height
     if choice is None:
         img = np.zeros((H, W, 3), np.uint8)
-        return label(img, "no shared edge big enough on screen"), dict(
-            caption="No two visible triangles share an edge long enough to zoom in on at this size.")
+        return stage_image("fill_rule_zoom", label(img, "no shared edge big enough on screen"),
+                           text=NO_SHARED_EDGE)
     x0, y0 = choice["crop"]
     d = ctx.draws[choice["draw"]]
     tri = np.asarray(d.indices, np.int64).reshape(-1, 3)
@@ -420,7 +375,7 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
     bufs = setup_buffers(n, 2)
     kept = setup_triangles(pair, 2, clip, W, H, CULL_NONE, *bufs)
     win_xy, vid = bufs[0], bufs[3]
-    xy = win_xy[vid[:kept]] / 256.0  # (kept, 3, 2): each triangle's snapped corners
+    xy = win_xy[vid[:kept]] / SUBPIXEL  # (kept, 3, 2): each triangle's snapped corners
     # each of the two drawn alone, as rasterkit.coverage does: who covers which pixel centre
     alone = Pipeline(W, H)
     masks = []
@@ -462,13 +417,7 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch, rgb, pipe):
         pad = np.zeros((H, W, 3), np.uint8)
         pad[:img.shape[0], :img.shape[1]] = img
         img = pad
-    caption = (f"A {cw}x{ch} pixel crop of the previous picture, {zoom} times larger, around an edge two "
-               f"triangles (A and B) share.  The rasterizer tests each pixel centre (x + 0.5, y + 0.5) with "
-               f"three edge functions computed exactly in integers on the 1/256-pixel grid; a centre "
-               f"exactly on an edge belongs to the triangle only if that is a left edge or, in GL's "
-               f"y-up window coordinates, a bottom edge (top_left_bias: llvmpipe's rule).  So along the shared edge every centre goes to exactly one of the two: "
-               f"drawn alone, A covers {ca} pixels and B {cb}, and {both} pixels are drawn by both - no "
-               f"pixel twice, no gap.  White dots are centres A or B drew in the full picture.")
-    return img, dict(caption=caption, covered=(ca, cb), overlap=both, crop=(x0, y0, cw, ch), zoom=zoom)
+    return stage_image("fill_rule_zoom", img, extra=dict(covered=(ca, cb), overlap=both, crop=(x0, y0, cw, ch), zoom=zoom),
+                       width=cw, height=ch, zoom=zoom, subpixel=SUBPIXEL, a=ca, b=cb, both=both)
 
 
