@@ -8,6 +8,8 @@ import numpy as np
 PALETTE = [(255, 196, 92), (110, 200, 255), (255, 120, 170), (150, 235, 120), (200, 160, 255),
            (255, 150, 90), (120, 240, 220), (240, 240, 140), (255, 110, 110), (170, 190, 255)]
 BACKGROUND = (14, 16, 24)
+# the axes x, y, z: red, green, blue
+AXES = [((255, 80, 80), "x"), ((90, 230, 90), "y"), ((90, 140, 255), "z")]
 SS = 2  # wireframes are drawn at twice the size and scaled down: smooth lines for free
 
 
@@ -43,6 +45,16 @@ class Canvas:
 
     def line(self, p, q, colour, width=1.0):
         self.lines([[p, q]], colour, width)
+
+    def triangle(self, p, colour, width=1.0):
+        """The outline of a triangle's three corners ``p``."""
+        self.lines([[p[0], p[1]], [p[1], p[2]], [p[2], p[0]]], colour, width)
+
+    def axes(self, origin, tips):
+        """Red, green and blue arrows from ``origin`` to ``tips`` (3, 2), named x, y, z."""
+        for tip, (colour, name) in zip(tips, AXES):
+            self.line(origin, tip, colour, width=1.5)
+            self.text(tip, name, colour, anchor="mm")
 
     def polygon(self, points, fill=None, outline=None):
         pts = [(float(x) * SS, float(y) * SS) for x, y in points]
@@ -84,12 +96,18 @@ def label(img: np.ndarray, text: str, where="tl") -> np.ndarray:
     return np.asarray(im)
 
 
-def mesh_edges(indices) -> np.ndarray:
-    """The unique undirected edges (E, 2) of a triangle index buffer."""
+def triangle_edges(indices) -> np.ndarray:
+    """The three edges of every triangle of an index buffer, (3T, 2), each with its smaller
+    vertex first: row k is an edge of triangle k % T."""
     tri = np.asarray(indices, dtype=np.int64).reshape(-1, 3)
     e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
     e.sort(axis=1)
-    return np.unique(e, axis=0)
+    return e
+
+
+def mesh_edges(indices) -> np.ndarray:
+    """The unique undirected edges (E, 2) of a triangle index buffer."""
+    return np.unique(triangle_edges(indices), axis=0)
 
 
 def shade(base, t):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from softxenon.errors import SoftxenonError
-from softxenon.stages.canvas import Canvas, Fit, label, mesh_edges, wire
+from softxenon.stages.canvas import Canvas, Fit, label, mesh_edges, triangle_edges, wire
 from softxenon.raster.conventions import GUARD_BAND, SUBPIXEL
 from softxenon.stages.captions import NO_SHARED_EDGE
 from softxenon.stages.context import clip_draw, setup_buffers, stage_image, transform
@@ -40,11 +40,7 @@ def model_space(ctx, shared):
         x0, y0 = (i % cols) * cw, (i // cols) * ch
         fit = Fit(pts, x0, y0 + ch * 0.1, cw, ch * 0.9, margin=0.1)
         wire(canvas, fit, v[:, :2], v[:, 2], mesh_edges(mesh.indices), (200, 205, 215))
-        origin = fit(np.zeros(2))
-        for k, (col, name) in enumerate([((255, 80, 80), "x"), ((90, 230, 90), "y"), ((90, 140, 255), "z")]):
-            tip = fit(axes[k, :2])
-            canvas.line(origin, tip, col, width=1.5)
-            canvas.text(tip, name, col, anchor="mm")
+        canvas.axes(fit(np.zeros(2)), fit(axes[:, :2]))
         canvas.text((x0 + cw / 2, y0 + 3), path.name, anchor="ma", size=max(9, round(ch / 14)))
         canvas.text((x0 + cw / 2, y0 + ch - 3), f"{len(pos)} v, {len(mesh.indices) // 3} t, r {radius:.2g}",
                     (160, 160, 170), anchor="md", size=max(8, round(ch / 17)))
@@ -112,10 +108,7 @@ def world_space(ctx, shared):
     # the world axes at the origin
     o = transform(observer, np.zeros((1, 3)))[0, :2]
     unit = 0.12 * float(np.ptp(pts, axis=0).max())
-    ax = transform(observer, np.eye(3) * unit)
-    for k, (col, axis) in enumerate([((255, 80, 80), "x"), ((90, 230, 90), "y"), ((90, 140, 255), "z")]):
-        canvas.line(fit(o), fit(ax[k, :2]), col, width=1.5)
-        canvas.text(fit(ax[k, :2]), axis, col, anchor="mm")
+    canvas.axes(fit(o), fit(transform(observer, np.eye(3) * unit)[:, :2]))
     for name, p in world.items():
         v = transform(observer, p)
         wire(canvas, fit, v[:, :2], v[:, 2], edges[name], ctx.colour_of(name))
@@ -171,69 +164,25 @@ def view_space(ctx, shared):
 
 
 def clip_space(ctx, shared):
-    """Clip stage on the real scene (counts) and, with the near plane pushed through the nearest
-    object, a picture of what the stage does when something does cross a plane."""
-    from softxenon.raster.clip import outcode
+    """The clip stage's counts on the real scene and, with the near plane pushed through the
+    nearest object, a picture of what the stage does when something does cross a plane."""
     from softxenon.transforms import perspective
 
     W, H = ctx.width, ctx.height
     cam = ctx.scene.camera
-
-    def run_clip(projection, d):
-        return clip_draw(projection @ ctx.view @ d.model, d)
-
-    real = dict(tris=0, out=0, cut=0, made=0)
-    lit = [d for d in ctx.draws if not d.unlit]
-    for d in ctx.draws:
-        clip, tris, n = run_clip(ctx.projection, d)
-        real["tris"] += len(d.indices) // 3
-        made = (tris >= n).any(axis=1)
-        real["made"] += int(made.sum())
-        real["out"] += len(tris)
-    # the demonstration near plane: through the middle (in w) of the nearest lit object
-    best_w = None
-    for d in lit:
-        c = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
-        wv = c[:, 3][c[:, 3] > 0]
-        if len(wv) and (best_w is None or np.median(wv) < best_w):
-            best_w = float(np.median(wv))
-    demo_near = best_w if best_w and best_w > cam.near else cam.near
-    P = perspective(cam.fov, W / H, demo_near, cam.far)
+    real = _clip_counts(ctx)
+    demo_near = _demo_near(ctx)
+    counts, fills, outlines, dropped = _clip_demo(ctx, perspective(cam.fov, W / H, demo_near, cam.far))
     canvas = Canvas(W, H, background=(8, 9, 14))
     span = 1.3  # the picture shows NDC x, y in [-span, span]
     fit = Fit(np.array([[-span, -span], [span, span]]), 0, 0, W, H, margin=0.0)
     fit.sx, fit.sy = W / (2 * span), H / (2 * span)  # NDC's square is the screen's rectangle
-    counts = dict(whole=0, cut=0, pieces=0, dropped=0)
-    fills, outlines, dropped_lines = [], [], []
-    for d in ctx.draws:
-        clip, tris, n = run_clip(P, d)
-        ndc = clip[:, :2] / np.where(np.abs(clip[:, 3:4]) > 1e-12, clip[:, 3:4], 1e-12)
-        tri_in = np.asarray(d.indices, np.int64).reshape(-1, 3)
-        codes = np.array([outcode(clip, i) for i in range(n)], np.int64)
-        c = codes[tri_in]
-        wholly_out = (c[:, 0] & c[:, 1] & c[:, 2]) != 0
-        crossing = ((c[:, 0] | c[:, 1] | c[:, 2]) != 0) & ~wholly_out
-        counts["dropped"] += int(wholly_out.sum())
-        counts["cut"] += int(crossing.sum())
-        counts["whole"] += int(((c[:, 0] | c[:, 1] | c[:, 2]) == 0).sum())
-        made = (tris >= n).any(axis=1)
-        counts["pieces"] += int(made.sum())
-        infront = (clip[:n, 3] > 0)
-        for t in tri_in[wholly_out]:
-            if infront[t].all():
-                dropped_lines.append(ndc[t])
-        for k, t in enumerate(tris):
-            (fills if made[k] else outlines).append(ndc[t])
-    grey = (150, 155, 165)
     for tri in outlines:
-        p = fit(tri)
-        canvas.lines([[p[0], p[1]], [p[1], p[2]], [p[2], p[0]]], grey, width=0.4)
-    for tri in dropped_lines:
-        p = fit(tri)
-        canvas.lines([[p[0], p[1]], [p[1], p[2]], [p[2], p[0]]], (70, 110, 255), width=0.4)
+        canvas.triangle(fit(tri), (150, 155, 165), width=0.4)
+    for tri in dropped:
+        canvas.triangle(fit(tri), (70, 110, 255), width=0.4)
     for tri in fills:
-        p = fit(tri)
-        canvas.polygon(p, fill=(255, 60, 60, 120), outline=(255, 90, 90, 255))
+        canvas.polygon(fit(tri), fill=(255, 60, 60, 120), outline=(255, 90, 90, 255))
     box = fit(np.array([[-1.0, 1.0], [1.0, -1.0]]))
     canvas.rect(box[0][0], box[0][1], box[1][0], box[1][1], (255, 255, 255), width=1.5)
     canvas.text((box[0][0] + 3, box[0][1] + 3), "|x|, |y| <= w: the viewport", box=True)
@@ -248,46 +197,68 @@ def clip_space(ctx, shared):
                        guard_band=GUARD_BAND, demo_near=demo_near, **counts)
 
 
+def _clip_counts(ctx):
+    """What clip_triangles does to the scene as it is: triangles in, out, and made by cutting."""
+    real = dict(tris=0, out=0, made=0)
+    for d in ctx.draws:
+        clip, tris, n = clip_draw(ctx.projection @ ctx.view @ d.model, d)
+        real["tris"] += len(d.indices) // 3
+        real["made"] += int((tris >= n).any(axis=1).sum())
+        real["out"] += len(tris)
+    return real
+
+
+def _demo_near(ctx):
+    """A near plane that cuts something: through the middle (in w) of the nearest lit object."""
+    best_w = None
+    for d in ctx.draws:
+        if d.unlit:
+            continue
+        c = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
+        wv = c[:, 3][c[:, 3] > 0]
+        if len(wv) and (best_w is None or np.median(wv) < best_w):
+            best_w = float(np.median(wv))
+    near = ctx.scene.camera.near
+    return best_w if best_w and best_w > near else near
+
+
+def _clip_demo(ctx, projection):
+    """The clip stage with ``projection``: its counts, and the triangles in NDC x, y that it
+    made by cutting, passed on whole, and dropped (those in front of the eye)."""
+    from softxenon.raster.clip import outcode
+
+    counts = dict(whole=0, cut=0, pieces=0, dropped=0)
+    fills, outlines, dropped = [], [], []
+    for d in ctx.draws:
+        clip, tris, n = clip_draw(projection @ ctx.view @ d.model, d)
+        ndc = clip[:, :2] / np.where(np.abs(clip[:, 3:4]) > 1e-12, clip[:, 3:4], 1e-12)
+        tri_in = np.asarray(d.indices, np.int64).reshape(-1, 3)
+        codes = np.array([outcode(clip, i) for i in range(n)], np.int64)
+        c = codes[tri_in]
+        wholly_out = (c[:, 0] & c[:, 1] & c[:, 2]) != 0
+        crossing = ((c[:, 0] | c[:, 1] | c[:, 2]) != 0) & ~wholly_out
+        counts["dropped"] += int(wholly_out.sum())
+        counts["cut"] += int(crossing.sum())
+        counts["whole"] += int(((c[:, 0] | c[:, 1] | c[:, 2]) == 0).sum())
+        made = (tris >= n).any(axis=1)
+        counts["pieces"] += int(made.sum())
+        infront = (clip[:n, 3] > 0)
+        for t in tri_in[wholly_out]:
+            if infront[t].all():
+                dropped.append(ndc[t])
+        for k, t in enumerate(tris):
+            (fills if made[k] else outlines).append(ndc[t])
+    return counts, fills, outlines, dropped
+
+
 def screen_triangles(ctx, shared):
     """Setup: each triangle a flat random colour, through the debug program's FLAT mode,
-    plus a zoomed crop that shows the top-left fill rule on a shared edge."""
-    from softxenon.raster.pipeline import DrawStats, Pipeline
-    from softxenon.raster.setup import CULL_BACK, CULL_NONE, setup_triangles
-    from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
-
+    and a zoomed crop that shows the top-left fill rule on a shared edge."""
     W, H = ctx.width, ctx.height
-    rng = np.random.default_rng(7)
-    total = sum(len(d.indices) // 3 for d in ctx.draws)
-    keys = np.unique(rng.integers(0, 1 << 24, size=3 * total + 64))  # unique colours, one per triangle
-    keys = keys[(((keys >> 16) & 255) + ((keys >> 8) & 255) + (keys & 255)) > 180]
-    keys = rng.permutation(keys)[:total]
-    if len(keys) < total:
-        raise SoftxenonError("too many triangles for one colour each")
+    keys = _triangle_colours(sum(len(d.indices) // 3 for d in ctx.draws))
     rgb = np.stack([(keys >> 16) & 255, (keys >> 8) & 255, keys & 255], axis=1).astype(np.float32) / 255
-    pipe = Pipeline(W, H)
-    pipe.clear(ctx.scene.background)
-    first = 0
-    stats = DrawStats()
-    setup_counts = dict(kept=0, back=0)
-    flat = {}  # draw index -> (first triangle id, un-indexed vertices)
-    for di, d in enumerate(ctx.draws):
-        t = len(d.indices) // 3
-        verts = np.ascontiguousarray(d.vertices[d.indices])   # un-indexed: 3 vertices per triangle
-        verts[:, 5:8] = np.repeat(rgb[first:first + t], 3, axis=0)  # FLAT reads the colour here
-        idx = np.arange(3 * t, dtype=np.uint32)
-        s = pipe.draw(DEBUG, verts, idx, debug_uniforms(ctx.uniforms(d), FLAT), ctx.texture(d))
-        for f in ("vertices", "triangles_in", "triangles_clipped", "triangles_set_up", "fragments"):
-            setattr(stats, f, getattr(stats, f) + getattr(s, f))
-        # the same stages by hand, once more with back faces culled, to count them
-        clip, tris, n = clip_draw(ctx.projection @ ctx.view @ d.model, d)
-        n_tris = len(tris)
-        bufs = setup_buffers(len(clip), n_tris)
-        kept = setup_triangles(tris, n_tris, clip, W, H, CULL_NONE, *bufs)
-        front = setup_triangles(tris, n_tris, clip, W, H, CULL_BACK, *bufs)
-        setup_counts["kept"] += kept
-        setup_counts["back"] += kept - front
-        flat[di] = (first, clip[:n])
-        first += t
+    pipe, stats, flat = _draw_flat(ctx, rgb)
+    setup_counts = _setup_counts(ctx)
     image = pipe.framebuffer.to_image()
     # which triangle drew each pixel (framebuffer rows, bottom-up)
     fb = np.rint(pipe.framebuffer.color * 255).astype(np.int64)
@@ -311,6 +282,59 @@ def screen_triangles(ctx, shared):
     return [main, zoomed]
 
 
+def _triangle_colours(total):
+    """``total`` different 24-bit colours, none too dark, in a fixed random order."""
+    rng = np.random.default_rng(7)
+    keys = np.unique(rng.integers(0, 1 << 24, size=3 * total + 64))
+    keys = keys[(((keys >> 16) & 255) + ((keys >> 8) & 255) + (keys & 255)) > 180]
+    keys = rng.permutation(keys)[:total]
+    if len(keys) < total:
+        raise SoftxenonError("too many triangles for one colour each")
+    return keys
+
+
+def _draw_flat(ctx, rgb):
+    """The scene through the Pipeline, triangle t of the frame in colour rgb[t]: the pipeline,
+    its summed DrawStats, and per draw (its first triangle id, its clip positions)."""
+    from softxenon.raster.pipeline import DrawStats, Pipeline
+    from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
+
+    pipe = Pipeline(ctx.width, ctx.height)
+    pipe.clear(ctx.scene.background)
+    first = 0
+    stats = DrawStats()
+    flat = {}
+    for di, d in enumerate(ctx.draws):
+        t = len(d.indices) // 3
+        verts = np.ascontiguousarray(d.vertices[d.indices])   # un-indexed: 3 vertices per triangle
+        verts[:, 5:8] = np.repeat(rgb[first:first + t], 3, axis=0)  # FLAT reads the colour here
+        idx = np.arange(3 * t, dtype=np.uint32)
+        s = pipe.draw(DEBUG, verts, idx, debug_uniforms(ctx.uniforms(d), FLAT), ctx.texture(d))
+        for f in ("vertices", "triangles_in", "triangles_clipped", "triangles_set_up", "fragments"):
+            setattr(stats, f, getattr(stats, f) + getattr(s, f))
+        flat[di] = (first, transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3]))
+        first += t
+    return pipe, stats, flat
+
+
+def _setup_counts(ctx):
+    """The clip and setup stages by hand on every draw, without culling and with back faces
+    culled: how many triangles setup keeps, and how many of them face away."""
+    from softxenon.raster.setup import CULL_BACK, CULL_NONE, setup_triangles
+
+    W, H = ctx.width, ctx.height
+    counts = dict(kept=0, back=0)
+    for d in ctx.draws:
+        clip, tris, n = clip_draw(ctx.projection @ ctx.view @ d.model, d)
+        n_tris = len(tris)
+        bufs = setup_buffers(len(clip), n_tris)
+        kept = setup_triangles(tris, n_tris, clip, W, H, CULL_NONE, *bufs)
+        front = setup_triangles(tris, n_tris, clip, W, H, CULL_BACK, *bufs)
+        counts["kept"] += kept
+        counts["back"] += kept - front
+    return counts
+
+
 def _pick_shared_edge(ctx, flat, ids, cw, ch):
     """A long edge shared by two visible triangles, with a crop around its middle that the
     two fill as much as possible."""
@@ -320,10 +344,8 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
         if d.unlit:
             continue
         first, clip = flat[di]
-        tri = np.asarray(d.indices, np.int64).reshape(-1, 3)
-        e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-        owner = np.tile(np.arange(len(tri)), 3)
-        e.sort(axis=1)
+        e = triangle_edges(d.indices)
+        owner = np.tile(np.arange(len(e) // 3), 3)
         key = e[:, 0] * (len(clip) + 1) + e[:, 1]
         o = np.argsort(key, kind="stable")
         same = key[o][1:] == key[o][:-1]
@@ -355,10 +377,8 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
 
 
 def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch):
-    from softxenon.raster.pipeline import Pipeline
-    from softxenon.raster.setup import CULL_NONE, setup_triangles
-    from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
-
+    """The picture of the shared edge ``choice``: a crop of ``image`` (the flat-colour frame,
+    top-down), ``zoom`` times larger, with the pixel grid, the centres and the exact edges."""
     W, H = ctx.width, ctx.height
     if choice is None:
         img = np.zeros((H, W, 3), np.uint8)
@@ -366,31 +386,11 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch):
                            text=NO_SHARED_EDGE)
     x0, y0 = choice["crop"]
     d = ctx.draws[choice["draw"]]
-    tri = np.asarray(d.indices, np.int64).reshape(-1, 3)
-    pair = tri[list(choice["tris"])]
-    # the two triangles through the real setup stage: their snapped window coordinates
-    n = len(d.vertices)
-    clip = np.zeros((n, 4))
-    clip[:] = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
-    bufs = setup_buffers(n, 2)
-    kept = setup_triangles(pair, 2, clip, W, H, CULL_NONE, *bufs)
-    win_xy, vid = bufs[0], bufs[3]
-    xy = win_xy[vid[:kept]] / SUBPIXEL  # (kept, 3, 2): each triangle's snapped corners
-    # each of the two drawn alone, as rasterkit.coverage does: who covers which pixel centre
-    alone = Pipeline(W, H)
-    masks = []
-    for k in range(2):
-        alone.clear((0.0, 0.0, 0.0))
-        verts = np.ascontiguousarray(d.vertices[pair[k]])
-        verts[:, 5:8] = 1.0
-        alone.draw(DEBUG, verts, np.arange(3, dtype=np.uint32), debug_uniforms(ctx.uniforms(d), FLAT),
-                   ctx.texture(d))
-        masks.append(alone.framebuffer.color[..., 0] > 0.5)
-    both = int((masks[0] & masks[1]).sum())
-    ca, cb = int(masks[0].sum()), int(masks[1].sum())
+    pair = np.asarray(d.indices, np.int64).reshape(-1, 3)[list(choice["tris"])]
+    corners = _snapped_corners(ctx, d, pair)
+    a, b, both = _coverage_alone(ctx, d, pair)
     crop = image[H - y0 - ch:H - y0, x0:x0 + cw]
-    big = np.repeat(np.repeat(crop, zoom, axis=0), zoom, axis=1)
-    cv = Canvas(cw * zoom, ch * zoom, image=big)
+    cv = Canvas(cw * zoom, ch * zoom, image=np.repeat(np.repeat(crop, zoom, axis=0), zoom, axis=1))
 
     def to_px(p):  # window (x, y up) -> zoomed picture
         return ((p[0] - x0) * zoom, (y0 + ch - p[1]) * zoom)
@@ -402,22 +402,48 @@ def _fill_rule_zoom(ctx, choice, ids, image, zoom, cw, ch):
     for j in range(ch):
         for i in range(cw):
             px, py = x0 + i, y0 + j
-            owner = ids[py, px]
-            colour = (255, 255, 255) if owner in choice["ids"] else (110, 110, 110)
+            colour = (255, 255, 255) if ids[py, px] in choice["ids"] else (110, 110, 110)
             cv.dot(to_px((px + 0.5, py + 0.5)), max(1.0, zoom / 10), colour)
-    for k in range(kept):
-        p = [to_px(xy[k, m]) for m in range(3)]
-        cv.lines([[p[0], p[1]], [p[1], p[2]], [p[2], p[0]]], (0, 0, 0), width=2.5)
-        cv.lines([[p[0], p[1]], [p[1], p[2]], [p[2], p[0]]], (255, 255, 255), width=1.0)
+    for tri in corners:
+        p = [to_px(corner) for corner in tri]
+        cv.triangle(p, (0, 0, 0), width=2.5)
+        cv.triangle(p, (255, 255, 255), width=1.0)
     cv.text((4, 4), f"{zoom}x: pixel grid, centres (dots), exact edges (white)", box=True)
-    cv.text((4, ch * zoom - 4), f"drawn alone, A covers {ca} and B {cb} pixels: {both} by both",
+    cv.text((4, ch * zoom - 4), f"drawn alone, A covers {a} and B {b} pixels: {both} by both",
             anchor="ld", box=True)
-    img = cv.image()[:H, :W]
-    if img.shape[:2] != (H, W):
-        pad = np.zeros((H, W, 3), np.uint8)
-        pad[:img.shape[0], :img.shape[1]] = img
-        img = pad
-    return stage_image("fill_rule_zoom", img, extra=dict(covered=(ca, cb), overlap=both, crop=(x0, y0, cw, ch), zoom=zoom),
-                       width=cw, height=ch, zoom=zoom, subpixel=SUBPIXEL, a=ca, b=cb, both=both)
+    img = cv.image()[:H, :W]  # cw * zoom >= W and ch * zoom >= H
+    return stage_image("fill_rule_zoom", img, extra=dict(covered=(a, b), overlap=both, crop=(x0, y0, cw, ch),
+                                                         zoom=zoom),
+                       width=cw, height=ch, zoom=zoom, subpixel=SUBPIXEL, a=a, b=b, both=both)
 
 
+def _snapped_corners(ctx, d, pair):
+    """The triangles ``pair`` of draw ``d`` through the real setup stage: each one's corners
+    in window pixels (y up), snapped to the subpixel grid; (kept, 3, 2)."""
+    from softxenon.raster.setup import CULL_NONE, setup_triangles
+
+    n = len(d.vertices)
+    clip = np.zeros((n, 4))
+    clip[:] = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
+    bufs = setup_buffers(n, 2)
+    kept = setup_triangles(pair, 2, clip, ctx.width, ctx.height, CULL_NONE, *bufs)
+    win_xy, vid = bufs[0], bufs[3]
+    return win_xy[vid[:kept]] / SUBPIXEL
+
+
+def _coverage_alone(ctx, d, pair):
+    """Each of the two triangles ``pair`` drawn alone: the pixel centres A covers, B covers,
+    and both cover."""
+    from softxenon.raster.pipeline import Pipeline
+    from softxenon.shaders.debug import DEBUG, FLAT, debug_uniforms
+
+    alone = Pipeline(ctx.width, ctx.height)
+    masks = []
+    for tri in pair:
+        alone.clear((0.0, 0.0, 0.0))
+        verts = np.ascontiguousarray(d.vertices[tri])
+        verts[:, 5:8] = 1.0
+        alone.draw(DEBUG, verts, np.arange(3, dtype=np.uint32), debug_uniforms(ctx.uniforms(d), FLAT),
+                   ctx.texture(d))
+        masks.append(alone.framebuffer.color[..., 0] > 0.5)
+    return int(masks[0].sum()), int(masks[1].sum()), int((masks[0] & masks[1]).sum())

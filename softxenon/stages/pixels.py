@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from softxenon.stages.canvas import label
-from softxenon.stages.context import stage_image
+from softxenon.stages.context import stage_image, transform
 
 VISIBLE = 8  # levels by which two pictures differ visibly
 
@@ -35,12 +37,12 @@ def _difference(a, b):
 def perspective_vs_affine(ctx, shared):
     from softxenon.shaders.debug import CHECKER, UV_AFFINE, UV_PERSPECTIVE
 
-    a = ctx.debug_render(UV_PERSPECTIVE)
-    b = ctx.debug_render(UV_AFFINE)
+    a = debug_render(ctx, UV_PERSPECTIVE)
+    b = debug_render(ctx, UV_AFFINE)
     peak, differ = _difference(a, b)
-    img, info = ctx.zoom_pair(
-        lambda size: (ctx.debug_render(UV_PERSPECTIVE, size), ctx.debug_render(UV_AFFINE, size)),
-        ["perspective-correct uv", "affine uv"], name=ctx.focus_by_difference(a, b))
+    img, info = zoom_pair(
+        ctx, lambda size: (debug_render(ctx, UV_PERSPECTIVE, size), debug_render(ctx, UV_AFFINE, size)),
+        ["perspective-correct uv", "affine uv"], focus_by_difference(ctx, a, b))
     return stage_image("perspective_vs_affine", img, extra=dict(differ=differ, peak=peak, **info),
                        cells=CHECKER, focus=info["focus"] or "the scene", scale=info["scale"], differ=differ,
                        threshold=VISIBLE)
@@ -49,7 +51,7 @@ def perspective_vs_affine(ctx, shared):
 def _debug_stage(ctx, name, mode, transform_image=None, corner=None):
     """Picture ``name``: the scene through one mode of the debug program."""
     from softxenon.shaders.debug import MODES
-    img = ctx.debug_render(MODES[mode])
+    img = debug_render(ctx, MODES[mode])
     extra = {}
     if transform_image is not None:
         img, extra = transform_image(img)
@@ -95,8 +97,8 @@ def gouraud_vs_phong(ctx, shared):
 
     g, p = pair(ctx.scene.size)
     peak, differ = _difference(g, p)
-    img, info = ctx.zoom_pair(pair, ["Gouraud: lit per vertex", "Phong: lit per pixel"],
-                              name=ctx.focus_by_difference(g, p))
+    img, info = zoom_pair(ctx, pair, ["Gouraud: lit per vertex", "Phong: lit per pixel"],
+                          focus_by_difference(ctx, g, p))
     return stage_image("gouraud_vs_phong", img, extra=dict(differ=differ, peak=peak, **info),
                        focus=info["focus"] or "the scene", scale=info["scale"], differ=differ,
                        threshold=VISIBLE, peak=peak)
@@ -113,3 +115,96 @@ def final(ctx, shared):
     image, _ = _final(ctx, shared)
     shading = ctx.scene.shading
     return stage_image("final", image, shading=shading, shading_title=shading.capitalize())
+
+
+# --- the scene through the debug program, and zooming in on one object --------------------
+
+def debug_render(ctx, mode, size=None):
+    """The scene through the debug program in one of its modes (the light's marker unlit):
+    an image of ``size``, default the scene's."""
+    from softxenon.raster.pipeline import Pipeline
+    from softxenon.shaders import UNLIT
+    from softxenon.shaders.debug import DEBUG, debug_uniforms
+
+    w, h = size or (ctx.width, ctx.height)
+    projection = ctx.scene.camera.projection_matrix(w / h)
+    pipe = Pipeline(w, h)
+    pipe.clear(ctx.scene.background)
+    for d in ctx.draws:
+        u = ctx.uniforms(d, projection)
+        if d.unlit:
+            pipe.draw(UNLIT, d.vertices, d.indices, u, ctx.texture(d))
+        else:
+            pipe.draw(DEBUG, d.vertices, d.indices, debug_uniforms(u, mode), ctx.texture(d))
+    return pipe.framebuffer.to_image()
+
+
+def screen_boxes(ctx):
+    """Each lit object's on-screen box (x0, y0, x1, y1) in image pixels (top-down), from its
+    clip coordinates; not the objects behind the camera, nor backdrops that fill half the view."""
+    W, H = ctx.width, ctx.height
+    boxes = {}
+    for name, draws in ctx.objects:
+        if draws[0].unlit:
+            continue
+        d = draws[0]
+        c = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
+        c = c[c[:, 3] > 1e-9]
+        if len(c) == 0:
+            continue
+        x = (c[:, 0] / c[:, 3] + 1) * 0.5 * W
+        y = (1 - (c[:, 1] / c[:, 3] + 1) * 0.5) * H
+        x0, y0, x1, y1 = max(x.min(), 0), max(y.min(), 0), min(x.max(), W), min(y.max(), H)
+        if x1 > x0 and y1 > y0 and (x1 - x0) * (y1 - y0) <= 0.5 * W * H:
+            boxes[name] = (x0, y0, x1, y1)
+    return boxes
+
+
+def focus(ctx):
+    """The object to zoom in on: the largest on-screen area times its specular strength
+    (where Gouraud and Phong differ)."""
+    best, best_score = None, 0.0
+    for name, (x0, y0, x1, y1) in screen_boxes(ctx).items():
+        ks = max(max(d.material.specular) for d in dict(ctx.objects)[name])
+        score = (x1 - x0) * (y1 - y0) * (0.05 + ks)
+        if score > best_score:
+            best, best_score = name, score
+    return best
+
+
+def focus_by_difference(ctx, a, b):
+    """The object whose on-screen box holds the most pixels that differ clearly (by more
+    than 12 levels) between images a and b; :func:`focus` where none do."""
+    d = np.abs(a.astype(np.int64) - b.astype(np.int64)).max(axis=2) > 12
+    best, best_sum = None, 0
+    for name, (x0, y0, x1, y1) in screen_boxes(ctx).items():
+        total = int(d[int(y0):int(math.ceil(y1)), int(x0):int(math.ceil(x1))].sum())
+        if total > best_sum:
+            best, best_sum = name, total
+    return best or focus(ctx)
+
+
+def zoom_pair(ctx, render_pair, labels, name):
+    """Two renders of object ``name`` (None: the whole frame), side by side or one above the
+    other (whichever shows it larger), rendered at a larger size and cropped rather than
+    scaled up.  ``render_pair(size)`` returns two images of that size."""
+    W, H = ctx.width, ctx.height
+    x0, y0, x1, y1 = screen_boxes(ctx)[name] if name else (0, 0, W, H)
+    bw, bh = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
+    layouts = [((W // 2, H), "side"), ((W, H // 2), "stacked")]
+    (pw, ph), layout = max(layouts, key=lambda L: min(L[0][0] / bw, L[0][1] / bh))
+    s = min(max(min(pw / bw, ph / bh) * 0.9, 1.0), 4.0)
+    size = (max(round(W * s), pw), max(round(H * s), ph))
+    a, b = render_pair(size)
+    cx, cy = (x0 + x1) / 2 * size[0] / W, (y0 + y1) / 2 * size[1] / H
+    left = int(min(max(round(cx - pw / 2), 0), size[0] - pw))
+    top = int(min(max(round(cy - ph / 2), 0), size[1] - ph))
+    crops = [label(im[top:top + ph, left:left + pw], text) for im, text in zip((a, b), labels)]
+    out = np.zeros((H, W, 3), np.uint8)
+    if layout == "side":
+        out[:, :pw], out[:, pw:2 * pw] = crops
+        out[:, pw - 1:pw + 1] = 255
+    else:
+        out[:ph], out[ph:2 * ph] = crops
+        out[ph - 1:ph + 1] = 255
+    return out, dict(focus=name, scale=s, layout=layout)
