@@ -115,3 +115,13 @@ def test_a_missing_parent_folder_is_one_line(tmp_path, capsys):
     assert cli.main(["stages", "--size", "16x12", "-o", str(tmp_path / "no" / "such")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "does not exist" in err
+
+
+def test_an_object_of_several_parts_is_drawn_whole():
+    # prepare() gives each material part of a mesh only the vertices it uses: the pictures
+    # that show whole objects take every part's vertices, each with its own indices
+    scene = load_scene_or_obj(ROOT / "tests/data/models/tinyobjloader/cornell_box.obj").with_options(size=(64, 48))
+    from softxenon.scene import prepare
+    assert len(prepare(scene)) > 1
+    stages = {s.filename: s for s in make_stage_images(scene)}
+    assert sorted(stages) == [s + ".png" for s in STAGES]

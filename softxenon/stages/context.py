@@ -38,6 +38,13 @@ def transform(matrix, points) -> np.ndarray:
     return out
 
 
+def object_points(draws, matrix=None) -> np.ndarray:
+    """The vertices of all of an object's draws (its parts, one after the other) through
+    ``matrix @ model`` (default: the model matrix alone): (N, 4) homogeneous."""
+    return np.vstack([transform(d.model if matrix is None else matrix @ d.model, d.vertices[:, :3])
+                      for d in draws])
+
+
 def setup_buffers(n_vertices, n_triangles):
     """Output arrays for raster/setup.py: setup_triangles (per vertex, then per triangle)."""
     n_vertices, n_triangles = max(n_vertices, 1), max(n_triangles, 1)

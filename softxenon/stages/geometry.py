@@ -10,7 +10,7 @@ from softxenon.errors import SoftxenonError
 from softxenon.stages.canvas import Canvas, Fit, label, mesh_edges, triangle_edges, wire
 from softxenon.raster.conventions import GUARD_BAND, SUBPIXEL
 from softxenon.stages.captions import NO_SHARED_EDGE
-from softxenon.stages.context import clip_draw, setup_buffers, stage_image, transform
+from softxenon.stages.context import clip_draw, object_points, setup_buffers, stage_image, transform
 
 
 def model_space(ctx, shared):
@@ -74,11 +74,12 @@ def _fit_set(ctx, world):
 
 
 def _world_points(ctx):
+    """Each object's vertices in world space and its edges, over all its parts."""
     world, edges = {}, {}
     for name, draws in ctx.objects:
-        d = draws[0]
-        world[name] = transform(d.model, d.vertices[:, :3])[:, :3]
-        edges[name] = mesh_edges(np.concatenate([x.indices for x in draws]))
+        world[name] = object_points(draws)[:, :3]
+        first = np.cumsum([0] + [len(d.vertices) for d in draws[:-1]])  # each part's first vertex
+        edges[name] = mesh_edges(np.concatenate([d.indices.astype(np.int64) + f for d, f in zip(draws, first)]))
     return world, edges
 
 
@@ -211,10 +212,10 @@ def _clip_counts(ctx):
 def _demo_near(ctx):
     """A near plane that cuts something: through the middle (in w) of the nearest lit object."""
     best_w = None
-    for d in ctx.draws:
-        if d.unlit:
+    for _, draws in ctx.objects:
+        if draws[0].unlit:
             continue
-        c = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
+        c = object_points(draws, ctx.projection @ ctx.view)
         wv = c[:, 3][c[:, 3] > 0]
         if len(wv) and (best_w is None or np.median(wv) < best_w):
             best_w = float(np.median(wv))

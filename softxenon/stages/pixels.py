@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from softxenon.stages.canvas import label
-from softxenon.stages.context import stage_image, transform
+from softxenon.stages.context import object_points, stage_image
 
 VISIBLE = 8  # levels by which two pictures differ visibly
 
@@ -147,8 +147,7 @@ def screen_boxes(ctx):
     for name, draws in ctx.objects:
         if draws[0].unlit:
             continue
-        d = draws[0]
-        c = transform(ctx.projection @ ctx.view @ d.model, d.vertices[:, :3])
+        c = object_points(draws, ctx.projection @ ctx.view)
         c = c[c[:, 3] > 1e-9]
         if len(c) == 0:
             continue
