@@ -48,6 +48,11 @@ def test_stage_image_is_not_blank(out, name):
     assert flat.astype(int).std() > 8
 
 
+def test_the_page_is_written_as_the_pictures_are(out):
+    # both through commands.write_file: atomically, and readable as the umask allows
+    assert (out / "index.html").stat().st_mode == (out / "16_final.png").stat().st_mode
+
+
 def test_html_references_every_image_with_a_caption_naming_real_code(out):
     page = (out / "index.html").read_text(encoding="utf-8")
     figures = re.findall(r'<figure id="([^"]+)">.*?<img src="([^"]+)".*?<figcaption>(.*?)</figcaption>',

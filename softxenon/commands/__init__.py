@@ -34,13 +34,18 @@ def scene_from_args(args):
 
 
 def save_png(image: np.ndarray, path) -> Path:
-    """Write a PNG atomically (a temporary file beside it, then rename), so a failed or
-    interrupted run never leaves a truncated image behind."""
+    """Write a PNG atomically (see :func:`write_file`)."""
     from PIL import Image
 
+    return write_file(path, lambda f: Image.fromarray(image).save(f, format="PNG"), "the image")
+
+
+def write_file(path, write, what="the file") -> Path:
+    """Write ``path`` atomically: ``write(f)`` fills a temporary file beside it (binary), which
+    then replaces it, so a failed or interrupted run never leaves a truncated file behind."""
     path = Path(path)
     if path.is_dir():
-        raise SoftxenonError(f"{path}: is a folder; give the image a file name")
+        raise SoftxenonError(f"{path}: is a folder; give {what} a file name")
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise SoftxenonError(f"{path}: the folder {directory} does not exist")
@@ -50,7 +55,7 @@ def save_png(image: np.ndarray, path) -> Path:
         raise SoftxenonError(f"{path}: cannot write here ({exc.strerror})") from None
     try:
         with os.fdopen(fd, "wb") as f:
-            Image.fromarray(image).save(f, format="PNG")
+            write(f)
         umask = os.umask(0)  # mkstemp makes the file 0600; give it the usual permissions
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
@@ -61,6 +66,6 @@ def save_png(image: np.ndarray, path) -> Path:
         except OSError:
             pass
         if isinstance(exc, OSError):
-            raise SoftxenonError(f"{path}: cannot write the image ({exc})") from None
+            raise SoftxenonError(f"{path}: cannot write {what} ({exc})") from None
         raise
     return path

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -15,6 +13,7 @@ from softxenon.stages.page import stage_html
 
 
 def configure(parser):
+    """The arguments of ``render`` with a folder for -o, and --quiet."""
     from softxenon.commands import add_scene_arguments
 
     add_scene_arguments(parser, output_default="stages")
@@ -26,6 +25,7 @@ def configure(parser):
 
 
 def run(args) -> int:
+    """Write the pictures and the page; one line on stderr unless --quiet."""
     from softxenon.commands import scene_from_args
 
     scene = scene_from_args(args)
@@ -41,7 +41,7 @@ def run(args) -> int:
 def write_stages(scene, directory) -> list[Path]:
     """Write every stage picture and ``index.html`` into ``directory`` (created if its
     parent exists).  Returns the paths written, index.html last."""
-    from softxenon.commands import save_png
+    from softxenon.commands import save_png, write_file
 
     directory = Path(directory)
     if not directory.is_dir():
@@ -54,19 +54,9 @@ def write_stages(scene, directory) -> list[Path]:
             raise SoftxenonError(f"{directory}: cannot create the folder ({exc.strerror})") from None
     stages = make_stage_images(scene)
     paths = [save_png(s.image, directory / s.filename) for s in stages]
-    paths.append(_write_text(directory / "index.html", stage_html(stages, scene)))
+    page = stage_html(stages, scene).encode("utf-8")
+    paths.append(write_file(directory / "index.html", lambda f: f.write(page), "the page"))
     return paths
-
-
-def _write_text(path: Path, text: str) -> Path:
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise SoftxenonError(f"{path}: cannot write ({exc.strerror or exc})") from None
-    return path
 
 
 # the picture makers, in the order the data flows; each returns a StageImage or a list of them
@@ -80,7 +70,7 @@ def make_stage_images(scene) -> list[StageImage]:
     """Every stage picture of ``scene`` (a Scene, at its size and shading), in pipeline order."""
     ctx = Context(scene)
     out = []
-    shared = {}
+    shared = {}  # what a maker leaves for a later one: the final frame, the frustum's depth
     for maker in MAKERS:
         result = maker(ctx, shared)
         out.extend(result if isinstance(result, list) else [result])
