@@ -12,7 +12,9 @@ from softxenon import cli
 from softxenon.raster.pipeline import Pipeline
 from softxenon.scene import load_scene_or_obj
 from softxenon.shaders import PHONG
-from softxenon.stages import clip_draw, make_stage_images
+from softxenon.stages import StageImage, clip_draw, make_stage_images
+from softxenon.stages.captions import CAPTIONS
+from softxenon.stages.page import markdown_caption
 
 ROOT = Path(__file__).resolve().parent.parent
 SIZE = (160, 120)
@@ -130,3 +132,20 @@ def test_an_object_of_several_parts_is_drawn_whole():
     assert len(prepare(scene)) > 1
     stages = {s.filename: s for s in make_stage_images(scene)}
     assert sorted(stages) == [s + ".png" for s in STAGES]
+
+
+def test_pipeline_md_quotes_the_captions():
+    # tools/stage_captions.py writes these blocks; where a caption has a placeholder, the
+    # block may have any number or name
+    doc = (ROOT / "docs" / "pipeline.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"<!-- stage caption (\w+) [^>]*-->\n(.*?)<!-- end of stage caption -->", doc, re.S)
+    assert [name for name, _ in blocks] == STAGES
+    assert sorted(CAPTIONS) == sorted(name[3:] for name in STAGES)
+    mark = "\x00"
+    for name, quote in blocks:
+        words = CAPTIONS[name[3:]]
+        blank = StageImage(name + ".png", words.title, [re.sub(r"{[^{}]*}", mark, c) for c in words.code],
+                           re.sub(r"{[^{}]*}", mark, words.template), None)
+        expected = " ".join(markdown_caption(int(name[:2]), blank).replace("\n> ", " ").split())
+        pattern = ".+?".join(re.escape(part) for part in expected.split(mark))
+        assert re.fullmatch(pattern, " ".join(quote.replace("\n> ", " ").split())), name

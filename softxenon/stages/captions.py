@@ -18,8 +18,13 @@ class Caption:
     code: tuple      # "module: function" names, checked against the source by the tests
     text: str        # the caption, with placeholders
 
+    @property
+    def template(self) -> str:
+        """The text as one line, placeholders and all."""
+        return " ".join(self.text.split())
+
     def caption(self, **values) -> str:
-        return " ".join(self.text.split()).format(**values)
+        return self.template.format(**values)
 
     def code_names(self, **values) -> list:
         return [c.format(**values) for c in self.code]

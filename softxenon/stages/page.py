@@ -1,11 +1,14 @@
-"""The HTML page that ties the stage pictures together."""
+"""How the captions are shown: the HTML page that ties the stage pictures together, and the
+quotes under the pictures of docs/pipeline.md."""
 
 from __future__ import annotations
 
 import html
+import re
 
 
 def stage_html(stages, scene) -> str:
+    """index.html: every picture of ``stages`` with its title, caption and code names."""
     w, h = scene.size
     name = html.escape(str(scene.path.name if scene.path else "scene"))
     parts = [f"""<!doctype html>
@@ -37,3 +40,20 @@ function that computed it; <code>docs/pipeline.md</code> has the math.</p>
     parts.append("</body></html>\n")
     return "\n".join(parts)
 
+
+# a word that would start a list, a heading, a rule or a quote if it began a line
+MARKUP = re.compile(r"[-+*]|\d{1,9}[.)]|#{1,6}|=+|-+|>.*")
+
+
+def markdown_caption(number, stage, width=92) -> str:
+    """The caption of picture ``number`` as docs/pipeline.md quotes it: a Markdown block
+    quote, wrapped at ``width`` but never inside a code name."""
+    code = [f"`{c}`," for c in stage.code]
+    code[-1] = code[-1][:-1] + "."
+    words = f"**Picture {number}: {stage.title}.** {stage.caption} Computed by".split(" ") + code
+    lines = [[]]
+    for word in words:
+        if lines[-1] and len(" ".join(lines[-1] + [word])) > width - 2 and not MARKUP.fullmatch(word):
+            lines.append([])
+        lines[-1].append(word)
+    return "\n".join("> " + " ".join(line) for line in lines)
