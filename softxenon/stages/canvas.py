@@ -1,13 +1,13 @@
-"""Drawing the geometry pictures: a supersampled Pillow canvas, labels, wireframes."""
+"""Drawing on the pictures: a supersampled Pillow canvas, corner labels, wireframes."""
 
 from __future__ import annotations
 
 import numpy as np
 
-
+# one colour per object, in the order the scene lists them
 PALETTE = [(255, 196, 92), (110, 200, 255), (255, 120, 170), (150, 235, 120), (200, 160, 255),
            (255, 150, 90), (120, 240, 220), (240, 240, 140), (255, 110, 110), (170, 190, 255)]
-BACKGROUND = (14, 16, 24)
+BACKGROUND = (14, 16, 24)  # of the wireframe pictures
 # the axes x, y, z: red, green, blue
 AXES = [((255, 80, 80), "x"), ((90, 230, 90), "y"), ((90, 140, 255), "z")]
 SS = 2  # wireframes are drawn at twice the size and scaled down: smooth lines for free
@@ -110,7 +110,7 @@ def mesh_edges(indices) -> np.ndarray:
     return np.unique(triangle_edges(indices), axis=0)
 
 
-def shade(base, t):
+def _shade(base, t):
     """base colour dimmed by t in [0, 1] (1 = full): depth cueing for wireframes."""
     return (np.asarray(base, dtype=np.float64)[None, :] * (0.3 + 0.7 * np.asarray(t)[:, None])).astype(np.int64)
 
@@ -142,6 +142,6 @@ def wire(canvas, fit, p2, depth, edges, colour):
     t = (d - lo) / (hi - lo) if hi > lo else np.ones_like(d)
     order = np.argsort(d)
     seg = fit(p2[edges[order]])
-    canvas.lines(seg, shade(colour, t[order]), width=0.5)
+    canvas.lines(seg, _shade(colour, t[order]), width=0.5)
 
 

@@ -12,6 +12,8 @@ from softxenon.stages.captions import CAPTIONS
 
 @dataclass
 class StageImage:
+    """One picture of the command, with the words the page shows beside it."""
+
     filename: str        # e.g. "04_clip_space.png"
     title: str
     code: list           # where it was computed, e.g. ["softxenon/raster/clip.py: clip_triangles"]
@@ -98,15 +100,18 @@ class Context:
             self.objects[names[key]][1].append(d)
 
     def colour_of(self, name):
+        """The wireframe colour of object ``name``."""
         for i, (key, _) in enumerate(self.objects):
             if key == name:
                 return PALETTE[i % len(PALETTE)]
         return PALETTE[0]
 
     def uniforms(self, d, projection=None):
+        """The uniforms of draw ``d``, as Renderer.render makes them."""
         from softxenon.shaders import make_uniforms
         return make_uniforms(d.model, self.view, self.projection if projection is None else projection,
                              self.scene.camera.position, self.scene.light, d.material, d.colour)
 
     def texture(self, d):
+        """The texture of draw ``d``, with its filter."""
         return self.renderer.texture(d.texture, d.filter)

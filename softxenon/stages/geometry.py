@@ -7,13 +7,14 @@ import math
 import numpy as np
 
 from softxenon.errors import SoftxenonError
-from softxenon.stages.canvas import Canvas, Fit, label, mesh_edges, triangle_edges, wire
 from softxenon.raster.conventions import GUARD_BAND, SUBPIXEL
+from softxenon.stages.canvas import Canvas, Fit, label, mesh_edges, triangle_edges, wire
 from softxenon.stages.captions import NO_SHARED_EDGE
 from softxenon.stages.context import clip_draw, object_points, setup_buffers, stage_image, transform
 
 
 def model_space(ctx, shared):
+    """Every mesh of the scene in its own coordinates, one cell each."""
     from softxenon.transforms import look_at
 
     scene, res = ctx.scene, ctx.renderer.resources
@@ -62,6 +63,7 @@ def _frustum_world(ctx, depth):
     return h[:, :3] / h[:, 3:4]
 
 
+# the frustum's 12 edges between the corners _frustum_world returns
 FRUSTUM_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
 
 
@@ -84,6 +86,8 @@ def _world_points(ctx):
 
 
 def world_space(ctx, shared):
+    """The objects placed by their model matrices, the camera's frustum and the light, seen
+    from above and behind the camera."""
     from softxenon.transforms import look_at
 
     W, H = ctx.width, ctx.height
@@ -129,6 +133,7 @@ def world_space(ctx, shared):
 
 
 def view_space(ctx, shared):
+    """The objects after the view matrix, seen from above: the camera at the origin."""
     W, H = ctx.width, ctx.height
     cam = ctx.scene.camera
     world, edges = _world_points(ctx)
@@ -347,7 +352,7 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
         first, clip = flat[di]
         e = triangle_edges(d.indices)
         owner = np.tile(np.arange(len(e) // 3), 3)
-        key = e[:, 0] * (len(clip) + 1) + e[:, 1]
+        key = e[:, 0] * (len(clip) + 1) + e[:, 1]  # an edge shared by two triangles: one key twice
         o = np.argsort(key, kind="stable")
         same = key[o][1:] == key[o][:-1]
         i1, i2 = o[:-1][same], o[1:][same]
@@ -356,7 +361,8 @@ def _pick_shared_edge(ctx, flat, ids, cw, ch):
         a, b = e[i1, 0], e[i1, 1]
         w = clip[:, 3]
         ok = (w[a] > 0) & (w[b] > 0)
-        win = np.c_[(clip[:, 0] / np.where(w > 0, w, 1) + 1) * 0.5 * W, (clip[:, 1] / np.where(w > 0, w, 1) + 1) * 0.5 * H]
+        safe_w = np.where(w > 0, w, 1)
+        win = np.c_[(clip[:, 0] / safe_w + 1) * 0.5 * W, (clip[:, 1] / safe_w + 1) * 0.5 * H]
         length = np.linalg.norm(win[a] - win[b], axis=1) * ok
         cand = np.nonzero(length > 2)[0]
         cand = cand[np.argsort(-length[cand])][:150]

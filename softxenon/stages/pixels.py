@@ -13,6 +13,7 @@ VISIBLE = 8  # levels by which two pictures differ visibly
 
 
 def depth_buffer(ctx, shared):
+    """The final frame's depth buffer, stretched between its nearest and farthest values."""
     _, depth = _final(ctx, shared)
     d = depth[::-1]
     covered = d < 1.0
@@ -34,18 +35,24 @@ def _difference(a, b):
     return int(d.max()), int((d > VISIBLE).sum())
 
 
+def _compared(ctx, name, render_pair, labels, **values):
+    """Picture ``name``: two renders of the scene, ``render_pair(size)``, zoomed in on the
+    object where they differ most, with how much they differ over the whole frame."""
+    a, b = render_pair(ctx.scene.size)
+    peak, differ = _difference(a, b)
+    img, info = zoom_pair(ctx, render_pair, labels, focus_by_difference(ctx, a, b))
+    return stage_image(name, img, extra=dict(differ=differ, peak=peak, **info), focus=info["focus"] or "the scene",
+                       scale=info["scale"], differ=differ, peak=peak, threshold=VISIBLE, **values)
+
+
 def perspective_vs_affine(ctx, shared):
+    """A uv checkerboard interpolated perspective-correctly and affinely."""
     from softxenon.shaders.debug import CHECKER, UV_AFFINE, UV_PERSPECTIVE
 
-    a = debug_render(ctx, UV_PERSPECTIVE)
-    b = debug_render(ctx, UV_AFFINE)
-    peak, differ = _difference(a, b)
-    img, info = zoom_pair(
-        ctx, lambda size: (debug_render(ctx, UV_PERSPECTIVE, size), debug_render(ctx, UV_AFFINE, size)),
-        ["perspective-correct uv", "affine uv"], focus_by_difference(ctx, a, b))
-    return stage_image("perspective_vs_affine", img, extra=dict(differ=differ, peak=peak, **info),
-                       cells=CHECKER, focus=info["focus"] or "the scene", scale=info["scale"], differ=differ,
-                       threshold=VISIBLE)
+    def pair(size):
+        return debug_render(ctx, UV_PERSPECTIVE, size), debug_render(ctx, UV_AFFINE, size)
+
+    return _compared(ctx, "perspective_vs_affine", pair, ["perspective-correct uv", "affine uv"], cells=CHECKER)
 
 
 def _debug_stage(ctx, name, mode, transform_image=None, corner=None):
@@ -89,22 +96,18 @@ def specular(ctx, shared):
 
 
 def gouraud_vs_phong(ctx, shared):
+    """The scene lit per vertex and per pixel."""
     from softxenon.shaders import GOURAUD, PHONG
 
     def pair(size):
         s = ctx.scene.with_options(size=size)
         return ctx.renderer.render(s, program=GOURAUD), ctx.renderer.render(s, program=PHONG)
 
-    g, p = pair(ctx.scene.size)
-    peak, differ = _difference(g, p)
-    img, info = zoom_pair(ctx, pair, ["Gouraud: lit per vertex", "Phong: lit per pixel"],
-                          focus_by_difference(ctx, g, p))
-    return stage_image("gouraud_vs_phong", img, extra=dict(differ=differ, peak=peak, **info),
-                       focus=info["focus"] or "the scene", scale=info["scale"], differ=differ,
-                       threshold=VISIBLE, peak=peak)
+    return _compared(ctx, "gouraud_vs_phong", pair, ["Gouraud: lit per vertex", "Phong: lit per pixel"])
 
 
 def _final(ctx, shared):
+    """The final frame, rendered once: its image and its depth buffer."""
     if "final" not in shared:
         image = ctx.renderer.render(ctx.scene)
         shared["final"] = (image, ctx.renderer.pipeline.framebuffer.depth.copy())
@@ -112,6 +115,7 @@ def _final(ctx, shared):
 
 
 def final(ctx, shared):
+    """Exactly what softxenon render makes."""
     image, _ = _final(ctx, shared)
     shading = ctx.scene.shading
     return stage_image("final", image, shading=shading, shading_title=shading.capitalize())
