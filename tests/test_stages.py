@@ -11,7 +11,9 @@ from softxenon import cli
 from softxenon.raster.pipeline import Pipeline
 from softxenon.scene import load_scene_or_obj
 from softxenon.shaders import PHONG
-from softxenon.stages import clip_draw, make_stage_images
+from softxenon.stages import StageImage, clip_draw, make_stage_images
+from softxenon.stages.captions import CAPTIONS
+from softxenon.stages.page import markdown_caption
 from conftest import REPO as ROOT
 
 SIZE = (160, 120)
@@ -45,6 +47,11 @@ def test_stage_image_is_not_blank(out, name):
     assert len(colours) >= 4                            # more than a background and a label
     assert counts.max() < 0.97 * len(flat)              # no single colour fills the picture
     assert flat.astype(int).std() > 8
+
+
+def test_the_page_is_written_as_the_pictures_are(out):
+    # both through commands.write_file: atomically, and readable as the umask allows
+    assert (out / "index.html").stat().st_mode == (out / "16_final.png").stat().st_mode
 
 
 def test_html_references_every_image_with_a_caption_naming_real_code(out):
@@ -114,3 +121,30 @@ def test_a_missing_parent_folder_is_one_line(tmp_path, capsys):
     assert cli.main(["stages", "--size", "16x12", "-o", str(tmp_path / "no" / "such")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "does not exist" in err
+
+
+def test_an_object_of_several_parts_is_drawn_whole():
+    # prepare() gives each material part of a mesh only the vertices it uses: the pictures
+    # that show whole objects take every part's vertices, each with its own indices
+    scene = load_scene_or_obj(ROOT / "tests/data/models/tinyobjloader/cornell_box.obj").with_options(size=(64, 48))
+    from softxenon.scene import prepare
+    assert len(prepare(scene)) > 1
+    stages = {s.filename: s for s in make_stage_images(scene)}
+    assert sorted(stages) == [s + ".png" for s in STAGES]
+
+
+def test_pipeline_md_quotes_the_captions():
+    # tools/stage_captions.py writes these blocks; where a caption has a placeholder, the
+    # block may have any number or name
+    doc = (ROOT / "docs" / "pipeline.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"<!-- stage caption (\w+) [^>]*-->\n(.*?)<!-- end of stage caption -->", doc, re.S)
+    assert [name for name, _ in blocks] == STAGES
+    assert sorted(CAPTIONS) == sorted(name[3:] for name in STAGES)
+    mark = "\x00"
+    for name, quote in blocks:
+        words = CAPTIONS[name[3:]]
+        blank = StageImage(name + ".png", words.title, [re.sub(r"{[^{}]*}", mark, c) for c in words.code],
+                           re.sub(r"{[^{}]*}", mark, words.template), None)
+        expected = " ".join(markdown_caption(int(name[:2]), blank).replace("\n> ", " ").split())
+        pattern = ".+?".join(re.escape(part) for part in expected.split(mark))
+        assert re.fullmatch(pattern, " ".join(quote.replace("\n> ", " ").split())), name
