@@ -26,7 +26,7 @@ BANDS = 32  # row bands, shared out between threads
 class Bins(NamedTuple):
     """Each row band's triangles, in submission order."""
     starts: np.ndarray      # int64 (BANDS + 1,): band b's triangles are lists[starts[b]:starts[b + 1]]
-    lists: np.ndarray       # int32: indices of set-up triangles
+    lists: np.ndarray       # int32 (n,): indices of set-up triangles
     extent: np.ndarray      # int64 (4,): x0, y0, x1, y1, the box around all the triangles' boxes
 
 

@@ -206,8 +206,8 @@ BATCH = 256  # fragments gathered before the shader runs over them (rasterize ->
 class Fragments(NamedTuple):
     """The fragments of pass 2 waiting for the fragment shader, column i each (room of
     them: a batch and a row, so a row always fits after a flush)."""
-    at_x: np.ndarray        # int64 (room,): the pixel
-    at_y: np.ndarray
+    at_x: np.ndarray        # int64 (room,): the pixel's column
+    at_y: np.ndarray        # int64 (room,): and its row
     weights: np.ndarray     # float32 (3, room): perspective-correct barycentrics
     duvs: np.ndarray        # float64 (4, room): du/dx, dv/dx, du/dy, dv/dy (mipmaps only)
     frag: np.ndarray        # float32 (V, room): the interpolated varyings

@@ -1,0 +1,65 @@
+"""Each stage's documented contract (the dtypes in its module docstring and in its
+structs' field comments) is what the pipeline actually passes it, on a real frame."""
+
+import inspect
+import re
+
+import numpy as np
+
+from softxenon.raster import bands, clip, frame, framebuffer, rasterize, setup, vertex
+from softxenon.render import Renderer
+from softxenon.scene import DEFAULT_SCENE, load_scene, prepare
+
+DOC_LINE = re.compile(r"^(?:in|out)?\s+(\w+)\s+((?:u?int|float)\d+)\s", re.M)
+FIELD_LINE = re.compile(r"^\s+(\w+): np\.ndarray\s+# ((?:u?int|float)\d+) ", re.M)
+
+
+def documented(module) -> dict:
+    return dict(DOC_LINE.findall(module.__doc__))
+
+
+def fields(struct) -> dict:
+    return dict(FIELD_LINE.findall(inspect.getsource(struct)))
+
+
+def _frame_draws(monkeypatch):
+    """The Xenon scene's draws as they reach the rasterizer."""
+    seen = []
+    real = frame.rasterize_frame
+
+    def spy(draws, *args, **kwargs):
+        seen.extend(draws)
+        return real(draws, *args, **kwargs)
+    monkeypatch.setattr(frame, "rasterize_frame", spy)
+    scene = load_scene(DEFAULT_SCENE).with_options(size=(160, 120))
+    Renderer().render(scene, draws=prepare(scene))
+    assert seen
+    return seen
+
+
+def test_every_stage_gets_the_dtypes_its_contract_names(monkeypatch):
+    draws = _frame_draws(monkeypatch)
+    assert documented(vertex) == {"vertices": "float32", "clip": "float64", "varyings": "float32"}
+    assert documented(clip) == {"indices": "uint32", "clip": "float64", "varyings": "float32", "tris": "int32"}
+    assert documented(setup) == {"tris": "int32", "clip": "float64"}
+    for d in draws:
+        actual = {"vertices": d.vertices, "clip": d.clip, "varyings": d.varyings, "indices": d.indices,
+                  "tris": d.tris}
+        for module in (vertex, clip, setup):
+            for name, dtype in documented(module).items():
+                assert actual[name].dtype == np.dtype(dtype), (module.__name__, name)
+        for struct, value in ((setup.Triangles, d.triangles), (bands.Bins, d.bins)):
+            for name, dtype in fields(struct).items():
+                assert getattr(value, name).dtype == np.dtype(dtype), (struct.__name__, name)
+    for name, dtype in fields(framebuffer.Planes).items():
+        assert getattr(framebuffer.Framebuffer(4, 4).planes, name).dtype == np.dtype(dtype), name
+    queue = rasterize.fragment_queue(3, 8)
+    for name, dtype in fields(rasterize.Fragments).items():
+        assert getattr(queue, name).dtype == np.dtype(dtype), name
+
+
+def test_the_contracts_name_every_field():
+    assert set(fields(setup.Triangles)) == {"vid", "bbox", "win_xy", "win_z", "win_iw", "varyings"}
+    assert set(fields(bands.Bins)) == {"starts", "lists", "extent"}
+    assert set(fields(framebuffer.Planes)) == {"rgba", "depth", "ids"}
+    assert set(fields(rasterize.Fragments)) == {"at_x", "at_y", "weights", "duvs", "frag", "out"}
