@@ -356,8 +356,7 @@ class ResourceCache:
 def part_arrays(mesh, first: int, count: int):
     """The vertices and indices of one part of a mesh (indices first..first+count), with
     only the vertices the part uses, in the mesh's order.  The parts of an OBJ share one
-    vertex array; drawn as it is, every part would run the vertex shader over all of it
-    (the Xenon scene: 19,160 vertices shaded a frame for 7,770 used).  A GPU's
+    vertex array; drawn as it is, every part would run the vertex shader over all of it.  A GPU's
     post-transform cache shades only what is referenced; this does the same, once, at load.
     The triangles and their vertices are unchanged, and so is the image."""
     key = (first, count)

@@ -53,8 +53,8 @@ def normal_matrix(model: np.ndarray) -> np.ndarray:
 
 
 def cross3(a, b) -> np.ndarray:
-    """a x b of two 3-vectors: np.cross takes 35 us for it, this 2 (the viewer's camera
-    needs it every frame)."""
+    """a x b of two 3-vectors, without np.cross's overhead (the viewer's camera needs it
+    every frame; docs/performance.md)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]],
                     dtype=np.float64)
 

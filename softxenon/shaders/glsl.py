@@ -15,9 +15,8 @@ libm's pow per fragment; ``pow`` here is SIMD-friendly.
 Precision, as in GLSL: the varyings and the uniforms' vectors are float32 (GLSL's
 ``float``), and these functions keep a float32 a float32: their constants are float32
 (``ZERO``, ``ONE``, ...).  A bare ``0.0`` in a shader is a float64 to numba and widens all
-it touches to float64: still right, only slower (float32 runs more lanes per instruction
-and divides and square-roots faster; the Xenon scene's Phong shading pass on one
-thread, six alternating runs: 14.5-16.7 ms in float64, 12.7-14.3 in float32).  ``pow``,
+it touches to float64: still right, only slower (float32 runs twice the lanes per
+instruction, and divides and square-roots faster).  ``pow``,
 ``exp2`` and ``log2`` work in float32 whatever they are given.
 """
 

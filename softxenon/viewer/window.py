@@ -5,8 +5,7 @@ OpenGL only displays here.  Each frame comes in OpenGL's own layout, bottom-up r
 RGBA8 (an (H, W, 4) uint8 array, what ``Renderer.render_rgba`` returns; :func:`gl_rows`
 converts a top-down RGB image), so the texture upload (glTexSubImage2D) is a plain copy
 and the blit onto the window (glBlitFramebuffer) needs no flip: 1:1, nearest filtering,
-no sRGB conversion, so the window's pixels equal the CPU image exactly.  Measured here
-under Xvfb at 800x600: 0.2 ms to upload RGBA, 1.2 ms for the RGB upload it replaced.
+no sRGB conversion, so the window's pixels equal the CPU image exactly.
 Any context that has glBlitFramebuffer (OpenGL 3.0) will do: a 3.3 core one is asked for
 first, then whatever the driver gives (Mesa's llvmpipe gives both, with no GPU).
 """
@@ -72,8 +71,8 @@ class Window:
     """A resizable window with an OpenGL context that shows frames (bottom-up RGBA rows).
 
     The context lives on a display thread of its own (:class:`_DisplayThread`): upload,
-    blit and swap take 3-5 ms a frame under Xvfb, mostly waiting for llvmpipe and the X
-    server, and :meth:`present` lets the next frame render meanwhile.  GLFW's events and
+    blit and swap wait on llvmpipe and the X server, and :meth:`present` lets the next
+    frame render meanwhile.  GLFW's events and
     window calls stay on the main thread, as GLFW requires.
 
     ``handler`` receives the translated events: ``key(name, pressed)``,
@@ -162,7 +161,7 @@ class Window:
 
     def framebuffer_size(self) -> tuple:
         """The framebuffer's size in pixels, as the last resize event gave it (asking the
-        X server each frame is a round trip: 1.4 ms per frame measured under Xvfb)."""
+        X server each frame would be a round trip per frame)."""
         return self._size
 
     def _on_resize(self, window, fw, fh):
@@ -200,7 +199,7 @@ class Window:
         GL.glViewport(0, 0, fw, fh)
         w, h = self.frame if self.frame is not None else (0, 0)
         if w < fw or h < fh:  # black around a frame smaller than the window (a resize
-            # in flight); a frame that covers it needs no clear (0.7 ms of llvmpipe's time)
+            # in flight); a frame that covers it needs no clear
             GL.glClearColor(0.0, 0.0, 0.0, 1.0)
             GL.glClear(GL.GL_COLOR_BUFFER_BIT)
         if self.frame is not None:
@@ -277,7 +276,7 @@ class Window:
 
     def set_title(self, title: str) -> None:
         """Set the window's title; a title it already has costs nothing (setting it is a
-        round trip to the X server, 0.7 ms, and the viewer asks once a frame)."""
+        round trip to the X server, and the viewer asks once a frame)."""
         if title != self._title:
             self.glfw.set_window_title(self.handle, title)
             self._title = title
