@@ -96,7 +96,6 @@ def _sphere_scene(size):
                  light=Light(position=(2.0, 2.0, 2.0)))
 
 
-_MATERIAL = dict(ambient=(0.1,) * 3, diffuse=(0.7,) * 3, specular=(0.5,) * 3, shininess=32.0)
 _checker = None
 
 
@@ -111,7 +110,7 @@ def _checker_texture():
 def _draw(name, vertices, indices):
     from softxenon.scene import Draw, MaterialParams
     return Draw(name=name, vertices=vertices, indices=indices, model=np.eye(4),
-                material=MaterialParams(**_MATERIAL), texture=_checker_texture(), filter="nearest")
+                material=MaterialParams(), texture=_checker_texture(), filter="nearest")
 
 
 def sphere_case(triangles, shading="phong"):

@@ -19,11 +19,13 @@ import numpy as np
 
 from softxenon import transforms
 from softxenon.errors import SceneError, TextureError
+from softxenon.obj import Material
 from softxenon.paths import asset
 
 SHADINGS = ("phong", "gouraud")
 FILTERS = ("nearest", "linear", "mipmap")
-DEFAULT_MATERIAL = dict(ambient=(0.1, 0.1, 0.1), diffuse=(0.7, 0.7, 0.7), specular=(0.5, 0.5, 0.5), shininess=32.0)
+# a model with no MTL, and a scene object with no material: the OBJ loader's defaults
+DEFAULT_MATERIAL = {k: getattr(Material, k) for k in ("ambient", "diffuse", "specular", "shininess")}
 MAX_SIZE = 16384  # a framebuffer side; larger is refused rather than exhausting memory
 
 ASSETS = asset()  # the bundled data, in a checkout or an installed wheel
