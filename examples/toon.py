@@ -8,9 +8,7 @@ or from Python: ``softxenon.render(scene, program=toon.toon)``.
 
 from softxenon.shaders import ShaderProgram
 from softxenon.shaders.glsl import add, dot, mul, neg, njit, normalize, reflect, scale, sub, texture
-from softxenon.shaders.phong import phong_vertex  # same varyings: uv, world position, normal
-
-VARYINGS = 8
+from softxenon.shaders.phong import Varyings, phong_vertex  # Phong's varyings: uv, world_pos, normal
 
 
 @njit
@@ -24,15 +22,15 @@ def bands(x):
 
 
 def toon_fragment(v, duv, u, tex):
-    N = normalize((v[5], v[6], v[7]))
-    P = (v[2], v[3], v[4])
+    N = normalize(v.normal)
+    P = v.world_pos
     L = normalize(sub(u.light_position, P))
     V = normalize(sub(u.view_position, P))
     R = reflect(neg(L), N)
     diffuse = scale(mul(u.light_diffuse, u.diffuse), bands(max(dot(N, L), 0.0)))
     specular = scale(u.light_specular, 1.0 if dot(R, V) > 0.95 else 0.0)
     colour = add(add(mul(u.light_ambient, u.ambient), diffuse), scale(specular, 0.5))
-    return mul(colour, texture(tex, (v[0], v[1]), duv))
+    return mul(colour, texture(tex, v.uv, duv))
 
 
-toon = ShaderProgram("toon", phong_vertex, toon_fragment, VARYINGS)
+toon = ShaderProgram("toon", phong_vertex, toon_fragment, Varyings)

@@ -7,7 +7,7 @@ import numpy as np
 from softxenon.raster.pipeline import Pipeline
 from softxenon.raster.texture import build_texture
 from softxenon.scene import Light, MaterialParams
-from softxenon.shaders import UNLIT, ShaderProgram, make_uniforms
+from softxenon.shaders import UNLIT, ShaderProgram, make_uniforms, varyings
 from softxenon.shaders.glsl import texture
 
 WHITE = build_texture(np.full((1, 1, 4), 255, np.uint8), "nearest")
@@ -30,22 +30,24 @@ def clip_uniforms(matrix=None, colour=(1.0, 1.0, 1.0)):
     return make_uniforms(np.eye(4), np.eye(4), m, (0.0, 0.0, 0.0), Light(), MaterialParams(), colour)
 
 
-def textured_vertex(vertex, u, out):
-    out[0] = vertex[3]
-    out[1] = vertex[4]
+Textured = varyings(uv=2)
+
+
+def textured_vertex(vertex, u):
     x, y, z = vertex[0], vertex[1], vertex[2]
     m = u.mvp
-    return (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3],
-            m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3],
-            m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3],
-            m[3, 0] * x + m[3, 1] * y + m[3, 2] * z + m[3, 3])
+    return ((m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3],
+             m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3],
+             m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3],
+             m[3, 0] * x + m[3, 1] * y + m[3, 2] * z + m[3, 3]),
+            Textured(uv=(vertex[3], vertex[4])))
 
 
 def textured_fragment(v, duv, u, tex):
-    return texture(tex, (v[0], v[1]), duv)
+    return texture(tex, v.uv, duv)
 
 
-TEXTURED = ShaderProgram("test_textured", textured_vertex, textured_fragment, 2)
+TEXTURED = ShaderProgram("test_textured", textured_vertex, textured_fragment, Textured)
 
 
 def draw(size, vertices, indices, program=UNLIT, uniforms=None, tex=WHITE, pipeline=None, clear=True):

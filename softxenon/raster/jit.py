@@ -17,7 +17,7 @@ pay (the figures are in docs/performance.md):
   vectorised loop's last iteration runs masked instead of scalar (masked loads and
   stores are native there; on AVX2 they are emulated and the frame is twice as slow).
 
-Four tools for the shading loop (rasterize.shade_batch), which LLVM turns into SIMD code
+Four tools for the shading loop (kernel_template.shade_batch), which LLVM turns into SIMD code
 only when it may:
 
 * ``njit_noalias``: numba cannot tell LLVM that two array arguments never overlap, and

@@ -64,7 +64,7 @@ class Draw:
     vertices: np.ndarray        # float32 (N, 8), the indexed VBO
     indices: np.ndarray         # int (3T,)
     cull: int
-    n_varyings: int             # the program's varyings per vertex
+    n_varyings: int             # the program's varying floats per vertex
     token: int                  # numbers the draws: a triangle's tag is token << 32 | index
     buffers: Buffers
     stats: DrawStats
@@ -165,7 +165,7 @@ class Pipeline:
             self._slots.append(Buffers())
         self._token += 1
         stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3)
-        return Draw(programs.link(program), uniforms, texture, vertices, indices, cull, program.varyings, self._token,
+        return Draw(programs.link(program), uniforms, texture, vertices, indices, cull, program.floats, self._token,
                     self._slots[len(self._queue)], stats)
 
     def _resolve(self, image, read_back):

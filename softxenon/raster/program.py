@@ -1,18 +1,19 @@
 """Linking a shader program (glLinkProgram, on the CPU).
 
-The stages that call shaders, ``vertex.run_vertex_shader`` and ``rasterize.draw_triangles``
-(through ``rasterize.shade_batch``), are templates: they call the names ``vertex_shader``
-and ``fragment_shader``.  :func:`link` writes a small module that imports the program's
-two functions under those names, defines ``varyings_of`` and ``interpolate_varyings``
-for the program's number of varyings, carries a copy of the templates, and compiles it
-with numba's on-disk cache.
-The shaders are compiled with the loops (no indirect call per fragment) and a second
-run of softxenon loads the machine code from disk instead of compiling again.
+:func:`link` writes one module per shader program: kernel_template.py's code, after the
+template's parameters bound for this program (its two shaders, and its varyings' accessors
+generated from their names and widths), and imports it; numba compiles it with its on-disk
+cache.  So the shaders are compiled into the loops (no indirect call per fragment), and a
+second run of softxenon loads the machine code from disk instead of compiling again.
+Print the module of a program with
+
+    python -m softxenon.raster.program phong          (or gouraud, unlit, file.py:NAME)
 
 The module's file name holds a hash of the pipeline's and the shaders' source, so any
 edit to either makes a new module: numba's cache only looks at the one file's
 timestamp, so it would otherwise serve stale code.  The modules live in
-``$SOFTXENON_CACHE_DIR`` (default ``~/.cache/softxenon/kernels``).
+``$SOFTXENON_CACHE_DIR`` (default ``~/.cache/softxenon/kernels``), one folder per compile
+target (jit.TARGET).
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ import numba
 
 from softxenon.raster.jit import JIT_ENABLED, TARGET  # noqa: F401
 
-from softxenon.raster import rasterize, vertex
 
+TEMPLATE = Path(__file__).with_name("kernel_template.py")  # not imported: included per program
 _linked = {}
 
 
@@ -72,58 +73,80 @@ def _pipeline_source() -> str:
 
 
 def module_source(program) -> str:
+    """The linked module of ``program``: the template's parameters, then the template."""
     (vmod, vname), (fmod, fname) = _ref(program.vertex), _ref(program.fragment)
-    # nogil: the pipeline runs them on several threads; shade_batch's buffers are its own,
-    # so it may promise LLVM that no two arrays overlap (jit.njit_noalias: SIMD)
-    templates = [("njit(cache=True, nogil=True)", vertex.run_vertex_shader),
-                 ("njit_noalias(cache=True, nogil=True, **SHADER_OPTIONS)", rasterize.shade_batch),
-                 ("njit_noalias(cache=True, nogil=True)", rasterize.draw_triangles)]
-    body = "\n\n".join(f"@{deco}\n" + inspect.getsource(t) for deco, t in templates)
-    columns = ", ".join(f"frag[{k}, i]" for k in range(program.varyings))
-    loads = "\n".join(f"    a{k}, b{k}, c{k} = varyings[i0, {k}], varyings[i1, {k}], varyings[i2, {k}]"
-                      for k in range(program.varyings)) or "    pass"
-    stores = "\n".join(f"        frag[{k}, i] = w0 * a{k} + w1 * b{k} + w2 * c{k}"
-                       for k in range(program.varyings)) or "        pass"
-    return f'''"""Shader program {program.name!r}, linked by softxenon.raster.program: do not edit."""
-from softxenon.raster.vertex import *  # noqa: F401,F403  the stage modules' helpers
-from softxenon.raster.rasterize import *  # noqa: F401,F403
+    template = TEMPLATE.read_text()
+    return f'''"""Shader program {program.name!r}: softxenon/raster/kernel_template.py with its parameters
+bound.  Written by softxenon.raster.program.link; do not edit."""
+from collections import namedtuple
+
 from softxenon.raster.jit import SHADER_OPTIONS, njit, njit_noalias
 from {vmod} import {vname} as _vertex_source
 from {fmod} import {fname} as _fragment_source
 
-# compiled here, into the same machine code as the loops; the fragment shader inlined
-# by LLVM (forceinline) so shade_batch's loop can run it on 8 fragments at a time
+# --- the template's parameters, for this program ------------------------------------------
+
+# the shaders, compiled into the same machine code as the loops; the fragment shader
+# inlined by LLVM (forceinline) so shade_batch's loop can run it on 8 fragments at a time
 vertex_shader = njit(inline="always")(getattr(_vertex_source, "py_func", _vertex_source))
 fragment_shader = njit(**SHADER_OPTIONS)(getattr(_fragment_source, "py_func", _fragment_source))
+
+{varying_accessors(program)}
+
+
+# --- softxenon/raster/kernel_template.py ----------------------------------------------------
+
+{template}'''
+
+
+def varying_accessors(program) -> str:
+    """The template's three varying parameters for ``program``, as source: each varying
+    has its columns in the rasterizer's per-vertex rows (ShaderProgram.layout)."""
+    names = list(program.varyings._fields)
+    order = {name: k for k, name in enumerate(names)}  # where the vertex shader returns it
+    where = ", ".join(f"{name} {at}-{at + width - 1}" if width > 1 else f"{name} {at}"
+                      for name, at, width in program.layout)
+    stores = "\n".join(f"    row[{at + c}] = out[{order[name]}][{c}]"
+                       for name, at, width in program.layout for c in range(width))
+    column = {name: (at, width) for name, at, width in program.layout}
+    def field(name):  # a tuple of the varying's columns
+        at, width = column[name]
+        return "(" + ", ".join(f"frag[{at + c}, i]" for c in range(width)) + ("," if width == 1 else "") + ")"
+    fields = ", ".join(map(field, names))
+    n = program.floats
+    loads = "\n".join(f"    a{k}, b{k}, c{k} = varyings[i0, {k}], varyings[i1, {k}], varyings[i2, {k}]"
+                      for k in range(n))
+    lerps = "\n".join(f"        frag[{k}, i] = w0 * a{k} + w1 * b{k} + w2 * c{k}" for k in range(n))
+    return f'''Varyings = namedtuple("Varyings", {names!r})  # columns: {where}
+
+
+@njit(cache=True, inline="always")
+def store_varyings(row, out):
+    """A vertex's varyings, as its vertex shader returned them, into its row."""
+{stores}
 
 
 @njit(cache=True, **SHADER_OPTIONS)
 def varyings_of(frag, i):
-    """Fragment i's {program.varyings} varyings, as the tuple the fragment shader reads."""
-    return ({columns},)
+    """Fragment i's varyings, by name, as the fragment shader reads them."""
+    return Varyings({fields})
 
 
 # noalias: the weights, the varyings and the queue are separate arrays
 @njit_noalias(cache=True, **SHADER_OPTIONS)
 def interpolate_varyings(weights, varyings, i0, i1, i2, frag, lo, hi):
-    """frag[k, i] = the weights of fragment i (lo <= i < hi) applied to varying k of the
-    triangle's vertices i0, i1, i2: one loop with the program's {program.varyings} varyings
-    written out in it, run 16 fragments at a time (a loop per varying paid for
-    {program.varyings} loop set-ups per triangle, most triangles having 10-30 fragments)."""
+    """frag[k, i] = the weights of fragment i (lo <= i < hi) applied to float k of the
+    triangle's vertices i0, i1, i2: all {n} floats in one loop, 16 fragments at a time."""
 {loads}
     for i in range(lo, hi):
         w0, w1, w2 = weights[0, i], weights[1, i], weights[2, i]
-{stores}
-
-
-{body}
-'''
+{lerps}'''
 
 
 def link(program):
     """The compiled module of a :class:`softxenon.shaders.ShaderProgram`: it has
     ``run_vertex_shader`` and ``draw_triangles`` compiled with the program's shaders."""
-    key = (program.name, program.vertex, program.fragment)
+    key = (program.name, program.vertex, program.fragment, tuple(program.layout))
     if key in _linked:
         return _linked[key]
     source = module_source(program)
@@ -151,3 +174,26 @@ def has_disk_cache(module) -> bool:
     cache = getattr(module.draw_triangles, "_cache", None)
     where = Path(getattr(cache, "_cache_path", None) or Path(module.__file__).parent / "__pycache__")
     return any(where.glob(f"{module.__name__}.draw_triangles-*.nbi"))
+
+
+def main(argv=None) -> int:
+    """``python -m softxenon.raster.program NAME``: print the module linked for a program."""
+    import argparse
+
+    from softxenon.errors import SoftxenonError
+    from softxenon.shaders import UNLIT, load_program
+
+    parser = argparse.ArgumentParser(prog="python -m softxenon.raster.program", description=main.__doc__)
+    parser.add_argument("program", help="phong, gouraud, unlit, or module:NAME / file.py:NAME")
+    args = parser.parse_args(argv)
+    try:
+        program = UNLIT if args.program == "unlit" else load_program(args.program)
+    except SoftxenonError as exc:
+        print(f"softxenon: error: {exc}", file=sys.stderr)
+        return 2
+    print(module_source(program), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -7,12 +7,14 @@ It runs in two passes over each draw's triangles, so that no hidden fragment is 
 1. ``rasterize_depth`` (visibility): coverage and the depth test only.  A pixel that a
    fragment wins keeps its depth and the *tag* of the triangle that drew it
    (``draw_token << 32 | triangle``) in the framebuffer's ``ids`` buffer.
-2. ``draw_triangles`` (shading): walks the same triangles again, skipping those that own
-   no pixel (``mark_owners`` runs between the passes), lists the pixels whose tag is the
-   triangle's own (``queue_pixels``), interpolates their varyings (the weights in
+2. ``draw_triangles`` (shading, in kernel_template.py: it runs the program's fragment
+   shader): walks the same triangles again, skipping those that own no pixel
+   (``mark_owners`` runs between the passes), lists the pixels whose tag is the
+   triangle's own (``queue_rows``), interpolates their varyings (the weights in
    ``interpolate_fragments``, then ``interpolate_varyings``) and, 256 fragments at a time,
    runs the fragment shader over them (``shade_batch``) and writes the colours
-   (``write_colours``): once per visible pixel.
+   (``write_colours``): once per visible pixel.  This module has the parts of it that do
+   not depend on the program.
 
 The loops over pixels and fragments are written so that LLVM compiles them to SIMD code
 (4-8 pixels per instruction): no branch it cannot turn into a select, counters from 0 or
@@ -26,12 +28,10 @@ later fragment replaces an earlier one only when strictly nearer, so "the fragme
 wins the depth test last" is exactly the colour GL's forward rendering leaves: the image
 is the same, the fragment shader runs once per pixel instead of once per layer.
 
-in   kept, vid, bbox                 from the setup stage (triangles counter-clockwise)
-     win_xy, win_z, win_iw           per vertex, from the setup stage
-     varyings  float32 (cap, V)      per-vertex varyings (vertex and clip stages)
-     u, tex                          uniforms and the draw's texture, for the shader
-out  rgba      uint32 (H, W)         RGBA8; row 0 is the bottom row (GL window coordinates)
-     depth     float32 (H, W), ids int64 (H, W)
+in   tris      setup.Triangles      the set-up triangles (counter-clockwise) and their vertices
+     bins      bands.Bins           each row band's triangles
+     u, tex                         uniforms and the draw's texture, for the shader
+out  fb        framebuffer.Planes   rgba (RGBA8; row 0 the bottom row), depth, ids
      returns the number of fragments that won the depth test (pass 1) or were shaded (2)
 
 For an edge from a to b, the edge function of a point p is
@@ -50,7 +50,7 @@ The rows are split into BANDS bands, interleaved between threads; each band keep
 triangles' submission order, so the result never depends on the thread count.
 
 Testing depth before shading is legal because the shaders neither discard nor write
-depth.  ``fragment_shader`` is bound per program by :mod:`softxenon.raster.program`.
+depth.
 """
 
 from typing import NamedTuple
@@ -64,11 +64,6 @@ from softxenon.raster.jit import njit, njit_noalias
 from softxenon.raster.texture import filter_of
 
 SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row_span)
-
-fragment_shader = None  # bound to the program's fragment shader by program.link()
-varyings_of = None      # bound by program.link(): (frag[0, i], ..., frag[V - 1, i])
-interpolate_varyings = None  # bound by program.link(): frag[k, i] from the weights, k < V
-
 
 @njit(cache=True, inline="always")
 def top_left_bias(dx, dy):
@@ -200,7 +195,7 @@ def rasterize_depth(tris, bins, fb, token, share):
     return won
 
 
-BATCH = 256  # fragments gathered before the shader runs over them (rasterize -> shade_batch)
+BATCH = 256  # fragments gathered before the shader runs over them (kernel_template.draw_triangles)
 
 
 class Fragments(NamedTuple):
@@ -219,59 +214,6 @@ def fragment_queue(n_varyings, room):
     return Fragments(np.empty(room, dtype=np.int64), np.empty(room, dtype=np.int64),
                      np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float64),
                      np.empty((n_varyings, room), dtype=np.float32), np.empty(room, dtype=np.uint32))
-
-
-def shade_batch(frag, duvs, n, u, tex, out):
-    """The fragment shader over n gathered fragments: fragment i's varyings are column i
-    of ``frag`` (one row per varying), its uv derivatives column i of ``duvs``.  Written
-    for SIMD: one straight loop from 0, columns read at unit stride, the results written
-    to a buffer of its own; compiled with njit_noalias, LLVM then runs it 8 fragments at
-    a time when the shader has no data-dependent branches (the built-in ones have none)."""
-    for i in range(n):
-        v = varyings_of(frag, i)  # a tuple of the program's varyings, made by program.link()
-        duv = (duvs[0, i], duvs[1, i], duvs[2, i], duvs[3, i])
-        r, g, b = fragment_shader(v, duv, u, tex)
-        out[i] = rgba8(r, g, b)  # as the RGBA8 buffer stores it (framebuffer.py)
-
-
-def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
-    """Pass 2, shading, of the draw's triangles in a thread's share of the bands.  Each
-    band walks its triangles in submission order and owns its rows' pixels: no write
-    races, and the image is the same whatever the number of threads.  A triangle's pixels
-    that it won in pass 1 are queued (queue_rows), their weights and varyings interpolated,
-    and every BATCH fragments shade_batch runs the shader and write_colours stores them."""
-    first_band, band_step = share
-    starts, lists, bbox, vid, varyings = bins.starts, bins.lists, tris.bbox, tris.vid, tris.varyings
-    rgba, ids = fb.rgba, fb.ids
-    height, width = rgba.shape[0], rgba.shape[1]
-    n_bands, band_rows = band_layout(height)
-    q = fragment_queue(varyings.shape[1], BATCH + width)
-    at_x, at_y, weights, duvs, frag, out = q
-    queued = 0
-    shaded = 0
-    for band in range(first_band, n_bands, band_step):
-        y_lo, y_end = band_rows_of(band, band_rows, height)
-        for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
-            t = int(lists[j])  # int64: it goes into a 64-bit tag
-            py0 = max(bbox[t, 1], y_lo)
-            py1 = min(bbox[t, 3], y_end - 1)
-            if py0 > py1 or not owned[t]:  # owned: it won a pixel of these bands (mark_owners)
-                continue
-            py = py0
-            while py <= py1:  # more than one pass only when the queue fills up
-                first = queued
-                py, queued = queue_rows(tris, t, py, py1, (token << 32) | t, ids, q, queued)
-                interpolate_fragments(tris, t, py0, first, queued, q, tex)
-                interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
-                                     np.uint64(first), np.uint64(queued))
-                if py <= py1 or queued >= BATCH:  # full, or a batch's worth
-                    shade_batch(frag, duvs, queued, u, tex, out)
-                    write_colours(out, at_y, at_x, queued, rgba)
-                    shaded += queued
-                    queued = 0
-    shade_batch(frag, duvs, queued, u, tex, out)
-    write_colours(out, at_y, at_x, queued, rgba)
-    return shaded + queued
 
 
 @njit(cache=True, inline="always")

@@ -10,7 +10,7 @@ bottom row, so uv (0, 0) is its bottom-left corner.
 
 The samplers are written without data-dependent branches (min/max and conditional
 expressions, which become selects): every fragment of a batch runs the same
-instructions, which is what lets LLVM shade 8 at a time (rasterize.shade_batch).
+instructions, which is what lets LLVM shade 8 at a time (kernel_template.shade_batch).
 
 Filters (``filter_of(tex)``), all with REPEAT wrapping on both axes:
     nearest  GL_NEAREST for both minification and magnification

@@ -5,24 +5,13 @@ in   vertices  float32 (N, 8)   x y z, u v, nx ny nz per unique vertex (the inde
 out  clip      float64 (>=N, 4)  gl_Position: clip-space x y z w
      varyings  float32 (>=N, V)  whatever the shader passes on to the fragment stage
 
-The loop below is a template: :mod:`softxenon.raster.program` links it with one shader
-pair, binding ``vertex_shader``, and compiles it with numba.  Shaders run per *unique*
-vertex, which is what the VBO indexer buys: a vertex shared by six triangles is shaded
-once, as on a GPU's post-transform cache.
+The loop that runs the vertex shader, ``run_vertex_shader``, is in kernel_template.py: it
+is compiled once per shader program, with the program's vertex shader.  Shaders run per
+*unique* vertex, which is what the VBO indexer buys: a vertex shared by six triangles is
+shaded once, as on a GPU's post-transform cache.
 """
 
 from softxenon.raster.jit import njit
-
-vertex_shader = None  # bound to the program's vertex shader by program.link()
-
-
-def run_vertex_shader(vertices, u, clip, varyings):
-    for i in range(vertices.shape[0]):
-        x, y, z, w = vertex_shader(vertices[i], u, varyings[i])
-        clip[i, 0] = x
-        clip[i, 1] = y
-        clip[i, 2] = z
-        clip[i, 3] = w
 
 
 @njit(cache=True)

@@ -1,20 +1,23 @@
 """Shaders: plain Python functions that numba compiles, and the uniforms they read.
 
-A shader program is a pair of functions (see phong.py for the smallest complete one)::
+A shader program is a pair of functions and its named varyings (see phong.py for the
+smallest complete one)::
 
-    def my_vertex(vertex, u, out):      # once per unique vertex
+    Out = varyings(uv=2, colour=3)      # what the vertex shader passes on, by name
+
+    def my_vertex(vertex, u):           # once per unique vertex
         # vertex: the 8 floats of the VBO (x y z, u v, nx ny nz); u: Uniforms
-        # out:    this vertex's varyings, written here, interpolated for the fragments;
-        #         out[0], out[1] must be the uv the texture is sampled with (mip levels)
-        return (x, y, z, w)             # gl_Position, in clip space
+        return (x, y, z, w), Out(uv=uv_of(vertex), colour=(r, g, b))   # gl_Position, varyings
 
     def my_fragment(v, duv, u, tex):    # once per visible pixel
-        # v: the interpolated varyings; duv: screen derivatives of uv, for texture()
+        # v: the interpolated varyings by name (v.uv, v.colour); duv: screen derivatives
+        # of v.uv, for texture()
         return (r, g, b)                # FragColor, floats in [0, 1]
 
-``ShaderProgram("mine", my_vertex, my_fragment, varyings=N)`` makes it usable wherever a
-built-in one is.  Uniforms are arguments, never globals: numba freezes globals into the
-compiled code.
+``ShaderProgram("mine", my_vertex, my_fragment, Out)`` makes it usable wherever a
+built-in one is (``varyings=(("uv", 2), ("colour", 3))`` names them as well).  Every
+program has a ``uv`` of 2 floats: the rasterizer takes the texture's derivatives from it.
+Uniforms are arguments, never globals: numba freezes globals into the compiled code.
 """
 
 from __future__ import annotations
@@ -99,22 +102,59 @@ def make_uniforms(model, view, projection, camera_position, light, material, col
     )
 
 
+def varyings(**widths):
+    """The named varyings of a shader program, e.g. ``varyings(uv=2, normal=3)``: a
+    namedtuple class whose fields hold that many floats each (GLSL's vec2, vec3, ...).
+    The vertex shader returns one; the fragment shader reads them by name."""
+    cls = namedtuple("Varyings", list(widths))
+    cls.widths = tuple(int(w) for w in widths.values())
+    return cls
+
+
 @dataclass(frozen=True)
 class ShaderProgram:
     name: str
-    vertex: object    # def vertex(vertex, u, out) -> (x, y, z, w)
+    vertex: object    # def vertex(vertex, u) -> ((x, y, z, w), varyings)
     fragment: object  # def fragment(v, duv, u, tex) -> (r, g, b)
-    varyings: int     # how many floats the vertex shader writes to ``out`` (>= 2: uv first)
+    varyings: object  # a varyings(...) class, or ((name, width), ...) pairs
 
     def __post_init__(self):
-        if self.varyings < 2:
-            raise SoftxenonError(f"shader program {self.name!r}: varyings must be >= 2 (uv comes first)")
+        v = self.varyings
+        if not hasattr(v, "widths"):
+            try:
+                v = varyings(**{str(n): int(w) for n, w in v})
+            except (TypeError, ValueError):
+                raise SoftxenonError(f"shader program {self.name!r}: varyings must be varyings(name=width, ...) "
+                                     f"or (name, width) pairs, not {self.varyings!r}") from None
+            object.__setattr__(self, "varyings", v)
+        widths = dict(zip(v._fields, v.widths))
+        if widths.get("uv") != 2:
+            raise SoftxenonError(f"shader program {self.name!r}: needs a varying uv of 2 floats "
+                                 "(the texture's derivatives come from it)")
+        if any(w < 1 for w in v.widths):
+            raise SoftxenonError(f"shader program {self.name!r}: every varying needs at least 1 float")
+
+    @property
+    def layout(self) -> list:
+        """(name, first column, width) of each varying in the rasterizer's per-vertex rows:
+        uv first (its columns 0-1 give the mip level), then the others in their order."""
+        named = sorted(zip(self.varyings._fields, self.varyings.widths), key=lambda nw: nw[0] != "uv")
+        columns, at = [], 0
+        for name, width in named:
+            columns.append((name, at, width))
+            at += width
+        return columns
+
+    @property
+    def floats(self) -> int:
+        """Floats per vertex for all the varyings."""
+        return sum(self.varyings.widths)
 
 
 def _builtin(name):
     module = importlib.import_module(f"softxenon.shaders.{name}")
     return ShaderProgram(name, getattr(module, f"{name}_vertex"), getattr(module, f"{name}_fragment"),
-                         module.VARYINGS)
+                         module.Varyings)
 
 
 PHONG = _builtin("phong")
@@ -126,7 +166,7 @@ BUILTIN = {"phong": PHONG, "gouraud": GOURAUD}
 def load_program(spec: str) -> ShaderProgram:
     """A shader program from the command line: a built-in name ("phong", "gouraud"), or
     ``module:NAME`` / ``path/to/file.py:NAME`` where the module defines either a
-    ShaderProgram called NAME, or NAME_vertex, NAME_fragment and VARYINGS."""
+    ShaderProgram called NAME, or NAME_vertex, NAME_fragment and Varyings."""
     if spec in BUILTIN:
         return BUILTIN[spec]
     if ":" not in spec:
@@ -154,4 +194,7 @@ def load_program(spec: str) -> ShaderProgram:
     if vs is None or fs is None:
         raise SoftxenonError(f"shader {spec!r}: {where} defines neither a ShaderProgram {name} "
                              f"nor {name}_vertex and {name}_fragment")
-    return ShaderProgram(name, vs, fs, int(getattr(module, "VARYINGS", 8)))
+    if not hasattr(module, "Varyings"):
+        raise SoftxenonError(f"shader {spec!r}: {where} defines {name}_vertex and {name}_fragment but no "
+                             "Varyings = varyings(uv=2, ...)")
+    return ShaderProgram(name, vs, fs, module.Varyings)

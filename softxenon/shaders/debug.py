@@ -15,8 +15,8 @@ one numba compile instead of nine.
     UV_PERSPECTIVE  a checkerboard of the perspective-correct uv
     UV_AFFINE       the same checkerboard of uv interpolated linearly in screen space
 
-varyings: 0-1 uv, 2-4 world position, 5-7 world normal, 8-9 uv * w_clip, 10 w_clip,
-11-13 the raw normal attribute.
+The varyings: uv, world_pos, normal (world), uv_w = uv * w_clip, w = w_clip, and flat, the
+raw normal attribute.
 
 The affine view uses the rasterizer as it is: it interpolates every varying a as
 sum(l_k a_k / w_k) / sum(l_k / w_k).  For a = uv * w that is sum(l_k uv_k) / sum(l_k / w_k)
@@ -30,7 +30,7 @@ from collections import namedtuple
 import numpy as np
 
 from softxenon.raster.texture import level_of_detail
-from softxenon.shaders import ShaderProgram, Uniforms
+from softxenon.shaders import ShaderProgram, Uniforms, varyings
 from softxenon.shaders.glsl import (clamp, mat3_mul, mat4_mul, mix, normal_of, normalize, njit, position_of,
                                     texture, uv_of)
 from softxenon.shaders.lighting import ambient_term, diffuse_term, light_direction, specular_term, view_direction
@@ -41,7 +41,7 @@ MODES = {"flat": FLAT, "normals": NORMALS, "texture": TEXTURE, "lod": LOD, "ambi
 
 DebugUniforms = namedtuple("DebugUniforms", Uniforms._fields + ("mode",))
 
-VARYINGS = 14
+Varyings = varyings(uv=2, world_pos=3, normal=3, uv_w=2, w=1, flat=3)
 CHECKER = 8.0  # checkerboard cells per unit of uv
 
 
@@ -50,19 +50,18 @@ def debug_uniforms(u, mode):
     return DebugUniforms(*u, mode=int(mode))
 
 
-def debug_vertex(vertex, u, out):
+def debug_vertex(vertex, u):
     position = position_of(vertex)
     world = mat4_mul(u.model, position)
-    normal = mat3_mul(u.normal_matrix, normal_of(vertex))
     clip = mat4_mul(u.mvp, position)
     s, t = uv_of(vertex)
     w = clip[3]
-    out[0], out[1] = s, t                            # uv, perspective-correct (mip levels use it)
-    out[2], out[3], out[4] = world[0], world[1], world[2]
-    out[5], out[6], out[7] = normal
-    out[8], out[9], out[10] = s * w, t * w, w        # for the affine view, see above
-    out[11], out[12], out[13] = normal_of(vertex)    # FLAT: a colour stored in the attribute
-    return clip
+    out = Varyings(uv=(s, t),                       # perspective-correct (mip levels use it)
+                   world_pos=(world[0], world[1], world[2]),
+                   normal=mat3_mul(u.normal_matrix, normal_of(vertex)),
+                   uv_w=(s * w, t * w), w=(w,),     # for the affine view, see above
+                   flat=normal_of(vertex))          # FLAT: a colour stored in the attribute
+    return clip, out
 
 
 @njit(cache=True)
@@ -106,18 +105,18 @@ def lod_colour(lod, levels):
 def debug_fragment(v, duv, u, tex):
     mode = u.mode
     if mode == FLAT:
-        return (float(v[11]), float(v[12]), float(v[13]))
+        return (float(v.flat[0]), float(v.flat[1]), float(v.flat[2]))
     if mode == TEXTURE:
-        r, g, b = texture(tex, (v[0], v[1]), duv)
+        r, g, b = texture(tex, v.uv, duv)
         return (float(r), float(g), float(b))
     if mode == LOD:
         return lod_colour(level_of_detail(tex, duv), float(tex.offsets.shape[0]))
     if mode == UV_PERSPECTIVE:
-        return uv_checker(float(v[0]), float(v[1]))
+        return uv_checker(float(v.uv[0]), float(v.uv[1]))
     if mode == UV_AFFINE:
-        return uv_checker(float(v[8] / v[10]), float(v[9] / v[10]))
-    N = normalize((float(v[5]), float(v[6]), float(v[7])))
-    P = (float(v[2]), float(v[3]), float(v[4]))
+        return uv_checker(float(v.uv_w[0] / v.w[0]), float(v.uv_w[1] / v.w[0]))
+    N = normalize((float(v.normal[0]), float(v.normal[1]), float(v.normal[2])))
+    P = (float(v.world_pos[0]), float(v.world_pos[1]), float(v.world_pos[2]))
     if mode == NORMALS:
         return (N[0] * 0.5 + 0.5, N[1] * 0.5 + 0.5, N[2] * 0.5 + 0.5)
     if mode == AMBIENT:
@@ -128,4 +127,4 @@ def debug_fragment(v, duv, u, tex):
     return specular_term(N, L, view_direction(P, u), u)
 
 
-DEBUG = ShaderProgram("debug", debug_vertex, debug_fragment, VARYINGS)
+DEBUG = ShaderProgram("debug", debug_vertex, debug_fragment, Varyings)

@@ -6,7 +6,7 @@ GLSL's ``a + b``, ``mul(a, b)`` for the component-wise ``a * b`` and ``scale(a, 
 ``a * s``.  Every function here is jitted; a helper you write for your own shader must
 be decorated too: ``@njit`` works, ``@shader_function`` (both importable from here) is
 faster.  The fragment shader runs in a loop over a batch of fragments that LLVM turns
-into SIMD code (rasterize.shade_batch) as long as everything in it can be inlined and has
+into SIMD code (kernel_template.shade_batch) as long as everything in it can be inlined and has
 no data-dependent branch it cannot turn into a select: ``shader_function`` inlines a
 helper and gives it IEEE division (x / 0 = inf, as in GLSL; numba's default raises, and
 a possible exception keeps the loop scalar).  ``x ** y`` with a non-constant y calls
@@ -106,7 +106,7 @@ def mix(a, b, t):
 
 
 # exp2, log2 and pow as polynomials on the float's bits, not libm calls: the same
-# formulas on every fragment, so the shading loop stays SIMD (rasterize.shade_batch).
+# formulas on every fragment, so the shading loop stays SIMD (kernel_template.shade_batch).
 # GLSL defines pow(x, y) as exp2(y * log2(x)) and lets it be approximate (llvmpipe uses
 # polynomials too); in float32, these are within 2e-5 (relative) of libm's float64 pow
 # of the same inputs (exponents up to 1000; tests/test_glsl.py), far below an 8-bit step.

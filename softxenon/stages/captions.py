@@ -73,7 +73,7 @@ CAPTIONS = {
 
     "screen_triangles": Caption(
         "Screen space: triangle setup",
-        ("softxenon/raster/setup.py: setup_triangles", "softxenon/raster/rasterize.py: draw_triangles",
+        ("softxenon/raster/setup.py: setup_triangles", "softxenon/raster/kernel_template.py: draw_triangles",
          "softxenon/shaders/debug.py: debug_fragment (FLAT)"),
         """Every triangle in one flat random colour, after the perspective divide (x/w, y/w, z/w)
         and the viewport transform to window pixels, snapped to 1/{subpixel} pixel.
@@ -84,7 +84,7 @@ CAPTIONS = {
 
     "fill_rule_zoom": Caption(
         "Rasterization: the fill rule on a shared edge",
-        ("softxenon/raster/rasterize.py: draw_triangles", "softxenon/raster/rasterize.py: top_left_bias"),
+        ("softxenon/raster/rasterize.py: rasterize_depth", "softxenon/raster/rasterize.py: top_left_bias"),
         """A {width}x{height} pixel crop of the previous picture, {zoom} times larger, around an
         edge two triangles (A and B) share.  The rasterizer tests each pixel centre (x + 0.5,
         y + 0.5) with three edge functions computed exactly in integers on the 1/{subpixel}-pixel
@@ -96,7 +96,7 @@ CAPTIONS = {
 
     "depth_buffer": Caption(
         "The depth buffer",
-        ("softxenon/raster/rasterize.py: draw_triangles (depth test)",
+        ("softxenon/raster/rasterize.py: rasterize_depth (depth test)",
          "softxenon/raster/framebuffer.py: Framebuffer"),
         """The depth buffer after the final frame: window depth z = z_ndc / 2 + 1/2, interpolated
         linearly in screen space, tested with LESS before the fragment shader runs (early z) and
@@ -107,7 +107,7 @@ CAPTIONS = {
 
     "perspective_vs_affine": Caption(
         "Perspective-correct against affine interpolation",
-        ("softxenon/raster/rasterize.py: draw_triangles", "softxenon/shaders/debug.py: debug_fragment (UV_*)"),
+        ("softxenon/raster/kernel_template.py: draw_triangles", "softxenon/shaders/debug.py: debug_fragment (UV_*)"),
         """A checkerboard of the interpolated uv ({cells:g} cells per unit), on {focus} (where the
         two differ most; rendered {scale:.2g} times larger and cropped).  First: the rasterizer's
         perspective-correct interpolation, a = sum(l_k a_k / w_k) / sum(l_k / w_k).  Second: the
