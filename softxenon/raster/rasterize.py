@@ -343,7 +343,9 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
     # varyings (float32) are then interpolated 16 at a time (AVX-512), as a GPU does it
     weights = np.empty((3, room), dtype=np.float32)
     out = np.empty(room, dtype=np.uint32)          # the RGBA8 colours shade_batch returns
-    queued = 0
+    # np.int64(0), not 0: numba first types a bare 0 as the literal 0, and compiles each
+    # kernel the count goes to once more for that type (shade_batch: seconds of a cold start)
+    queued = np.int64(0)
     shaded = 0
     for band in range(first_band, n_bands, band_step):
         y_lo, y_end = band_rows_of(band, band_rows, height)
@@ -378,7 +380,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                     shade_batch(frag, duvs, queued, u, tex, out)
                     write_colours(out, at_y, at_x, queued, rgba)
                     shaded += queued
-                    queued = first = 0
+                    queued = first = np.int64(0)
                 queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, at_x, at_y, queued)
             interpolate_fragments(t, px0, py0, first, queued, vid, win_xy, win_iw, varyings,
                                   at_x, at_y, weights, duvs, mipmapped)
@@ -388,7 +390,7 @@ def draw_triangles(kept, starts, lists, vid, win_xy, win_iw, bbox, varyings, u, 
                 shade_batch(frag, duvs, queued, u, tex, out)
                 write_colours(out, at_y, at_x, queued, rgba)
                 shaded += queued
-                queued = 0
+                queued = np.int64(0)
     shade_batch(frag, duvs, queued, u, tex, out)
     write_colours(out, at_y, at_x, queued, rgba)
     return shaded + queued

@@ -48,7 +48,7 @@ def viewport_transform(clip, n, width, height, win_xy, win_z, win_iw):
 
 @njit(cache=True, nogil=True)
 def setup_triangles(tris, n_tris, clip, width, height, cull, win_xy, win_z, win_iw, vid, bbox):
-    n_used = 0
+    n_used = np.int64(0)  # not a literal 0: viewport_transform would be compiled for it too
     for t in range(n_tris):
         for k in range(3):
             n_used = max(n_used, tris[t, k] + 1)

@@ -215,10 +215,18 @@ def texture(tex, uv, duv):
     finite = math.isfinite(u) and math.isfinite(v)
     u = u if finite else 0.0
     v = v if finite else 0.0
-    if filter_of(tex) == FILTER_NEAREST:  # settled when compiled (see filter_of)
-        r, g, b = sample_nearest(tex, 0, u, v)
-    elif filter_of(tex) == FILTER_LINEAR:
-        r, g, b = sample_linear(tex, 0, u, v)
-    else:
-        r, g, b = trilinear(tex, u, v, level_of_detail(tex, duv))
+    r, g, b = sample(tex, tex.filter, u, v, duv)
     return (r, g, b) if finite else (0.0, 0.0, 0.0)
+
+
+@shader_function
+def sample(tex, filter, u, v, duv):
+    """The texture's filter at (u, v).  ``filter`` is ``tex.filter`` (see filter_of), an
+    argument of its own so that numba settles the branch before compiling: it folds the
+    length of a tuple argument and drops the branches not taken, so a kernel compiles only
+    the sampler its texture uses (not all three, for LLVM to throw two away)."""
+    if len(filter) == FILTER_NEAREST:
+        return sample_nearest(tex, 0, u, v)
+    if len(filter) == FILTER_LINEAR:
+        return sample_linear(tex, 0, u, v)
+    return trilinear(tex, u, v, level_of_detail(tex, duv))
