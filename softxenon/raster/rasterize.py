@@ -273,7 +273,12 @@ def bands_to_rgba(rgba, out, first_band, band_step):
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
         y0, y1 = band_rows_of(band, band_rows, height)
-        out[y0:y1] = rgba[y0:y1]
+        # a loop, not out[y0:y1] = rgba[y0:y1]: numba's slice assignment brings its
+        # shape-mismatch error message, string formatting that took 2 s to compile
+        for y in range(y0, y1):
+            src, dst = rgba[y], out[y]
+            for x in range(src.shape[0]):
+                dst[x] = src[x]
 
 
 @njit(cache=True, nogil=True)
