@@ -212,10 +212,8 @@ class Pipeline:
             won = [rasterize_depth(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_z, g.bbox, fb.depth,
                                    fb.ids, g.token, first, step) for g in queue]
             mark_owners(fb.ids, token0, offsets, owned[first], extent, first, step)
-            shaded = [g.linked.draw_triangles(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_iw, g.bbox,
-                                              g.varyings, g.uniforms, g.texture, fb.rgba, fb.ids, g.token,
-                                              owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
-                                              first, step) for g in queue]
+            shaded = [self._shade(g, owned[first, offsets[g.token - token0]:offsets[g.token - token0 + 1]],
+                                  first, step) for g in queue]
             if image is not None:
                 read_back(fb.rgba, image, first, step)
             return won, shaded
@@ -224,6 +222,21 @@ class Pipeline:
         for i, g in enumerate(queue):
             g.stats.depth_passed = sum(r[0][i] for r in results)
             g.stats.fragments = sum(r[1][i] for r in results)
+
+    def compile(self, program, uniforms, texture):
+        """Compile a shader program's kernels for textures with ``texture``'s filter, or load
+        them from numba's disk cache, without drawing: its vertex and shading stages run on
+        no vertices and no triangles, with arguments of the types a draw gives them.  The
+        pipeline's own stages are left alone, so that processes compiling different
+        programs at once do not each compile those too (softxenon.warmup)."""
+        g = _Geometry(programs.link(program), uniforms, texture, 0, DrawStats())
+        clip = np.zeros((1, 4), np.float64)
+        g.varyings = np.zeros((1, program.varyings), np.float32)
+        self._vertex_stage(g.linked, np.zeros((0, 8), np.float32), uniforms, clip, g.varyings)
+        g.vid, g.win_xy, g.bbox = (np.zeros((1, k), np.int32) for k in (3, 2, 4))
+        g.win_iw = np.zeros(1, np.float64)
+        g.starts, g.lists = np.zeros(BANDS + 1, np.int64), np.zeros(1, np.int32)
+        self._shade(g, np.zeros(1, np.uint8), 0, 1)
 
     # --- the stages ------------------------------------------------------------------------
 
@@ -288,6 +301,13 @@ class Pipeline:
         if needed > g.lists.shape[0]:
             g.lists = buf.get("lists", needed, (), np.int32)
             bin_triangles(g.kept, g.bbox, fb.height, g.starts, g.lists, g.extent)
+
+    def _shade(self, g, owned, first_band, band_step):
+        """Pass 2 of one draw (its program's draw_triangles) over bands first_band,
+        first_band + band_step, ...: the fragments shaded."""
+        fb = self._fb
+        return g.linked.draw_triangles(g.kept, g.starts, g.lists, g.vid, g.win_xy, g.win_iw, g.bbox, g.varyings,
+                                       g.uniforms, g.texture, fb.rgba, fb.ids, g.token, owned, first_band, band_step)
 
     def _vertex_stage(self, linked, vertices, uniforms, clip, var, split=True):
         """Vertices are independent: big meshes are cut into one slice per thread."""

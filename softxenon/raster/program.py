@@ -143,8 +143,47 @@ def link(program):
     return module
 
 
-def has_disk_cache(module) -> bool:
-    """Whether numba has cached machine code for this program on disk (a warm start)."""
-    cache = getattr(module.draw_triangles, "_cache", None)
-    where = Path(getattr(cache, "_cache_path", None) or Path(module.__file__).parent / "__pycache__")
-    return any(where.glob(f"{module.__name__}.draw_triangles-*.nbi"))
+def has_disk_cache(module, texture=None) -> bool:
+    """Whether numba's disk cache holds this program's shading kernel compiled for this
+    machine (for textures with ``texture``'s filter, if given): then drawing with it loads
+    machine code instead of compiling."""
+    kernel = module.draw_triangles
+    try:  # numba's index of the kernel's cache: {(signature, machine, code hash): data file}
+        index = kernel._cache._cache_file._load_index()
+        machine = kernel.targetctx.codegen().magic_tuple()
+    except (AttributeError, OSError):  # a numba that keeps it otherwise: say no
+        return False
+    wanted = numba.typeof(texture) if texture is not None else None
+    return any(key[1] == machine and (wanted is None or wanted in key[0]) for key in index)
+
+
+def _lock_cache_updates():
+    """numba keeps one index file per function in its disk cache, which a process that
+    compiles a new signature reads, extends and writes back: two processes doing that at
+    once can lose an entry, or give two signatures the same data file.  The warm-up runs
+    several at once (softxenon.warmup), so here each index update, and each read, holds a
+    lock on the cache folder (fcntl, between processes)."""
+    try:
+        import fcntl
+        from numba.core.caching import IndexDataCacheFile
+    except ImportError:  # not POSIX: numba's own behaviour
+        return
+
+    def locked(method, mode):
+        def run(self, *args):
+            try:
+                lock = open(os.path.join(self._cache_path, "softxenon.lock"), "a")
+            except OSError:  # no folder yet (nothing to read), or a read-only one
+                return method(self, *args)
+            with lock:
+                fcntl.flock(lock, mode)
+                return method(self, *args)
+        return run
+
+    if not getattr(IndexDataCacheFile, "_softxenon_locked", False):
+        IndexDataCacheFile.save = locked(IndexDataCacheFile.save, fcntl.LOCK_EX)
+        IndexDataCacheFile.load = locked(IndexDataCacheFile.load, fcntl.LOCK_SH)
+        IndexDataCacheFile._softxenon_locked = True
+
+
+_lock_cache_updates()
