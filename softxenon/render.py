@@ -15,6 +15,7 @@ import sys
 import numpy as np
 
 from softxenon import scene as scenes
+from softxenon import warmup
 from softxenon.raster import program as programs
 from softxenon.raster.pipeline import Pipeline
 from softxenon.raster.setup import CULL_BACK, CULL_NONE
@@ -28,6 +29,37 @@ class Renderer:
         self.pipeline: Pipeline | None = None
         self._textures = {}  # (id of the uint8 array, filter) -> Texture with its mip chain
         self.last_stats = []
+        self.warmups = []      # softxenon.warmup.Warmup: programs compiling for this renderer
+        self._checked = set()  # (program name, filter) of the kernels known to be there
+
+    def warm_up(self, program_list, draws) -> list[str]:
+        """Start compiling, in worker processes, what drawing ``draws`` with each of
+        ``program_list`` (in this order) needs and the disk cache does not hold
+        (softxenon.warmup), and say so; returns the names of the programs being compiled.
+        A frame with one of them waits for it; the viewer asks :meth:`ready` first."""
+        if not programs.JIT_ENABLED:
+            return []
+        busy = {name for w in self.warmups for name, _ in w.jobs if w.pending(name)}
+        jobs = [job for job in warmup.needed_jobs(list(program_list), draws) if job[0] not in busy]
+        if not jobs:
+            return []
+        try:
+            w = warmup.Warmup(jobs)
+        except OSError as exc:  # no processes to be had: compiled where drawn, as numba does
+            print(f"softxenon: warning: cannot compile in the background ({exc})", file=sys.stderr)
+            return []
+        self.warmups.append(w)
+        names = list(dict.fromkeys(name for name, _ in jobs))
+        listed = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
+        print(f"softxenon: compiling the {listed} shader program{'s' if len(names) > 1 else ''} in "
+              f"{w.workers} process{'es' if w.workers > 1 else ''} (first run only; tens of seconds)...",
+              file=sys.stderr, flush=True)
+        return names
+
+    def ready(self, program: ShaderProgram, draws) -> bool:
+        """Whether a frame of ``draws`` with ``program`` can be drawn without waiting for
+        a warm-up (the light marker's unlit program included)."""
+        return not any(w.pending(p.name) for w in self.warmups for p in programs_of(program, draws))
 
     def texture(self, rgba: np.ndarray, filter: str):
         key = (id(rgba), filter)
@@ -55,7 +87,7 @@ class Renderer:
         self.pipeline.resize(width, height)
         program = program or BUILTIN[scene.shading]
         draws = scenes.prepare(scene, self.resources) if draws is None else draws
-        warn_if_compiling([program] + ([UNLIT] if any(d.unlit for d in draws) else []))
+        self._make_ready(program, draws)
         cam = scene.camera
         view = cam.view_matrix()
         projection = cam.projection_matrix(width / height)
@@ -67,20 +99,36 @@ class Renderer:
                                         self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
             self.last_stats.append((d.name, stats))
 
+    def _make_ready(self, program, draws):
+        """Before a frame: the first time a program is drawn with (textures of a filter
+        it has not drawn yet), compile what it needs in the background and wait for it,
+        or for the part of a warm-up already under way.  A program no worker can compile
+        (not a built-in one) is compiled here when drawn, after a word that it takes a while."""
+        unseen = [(p, f) for p in programs_of(program, draws) for f in warmup.filters_of(p, draws)
+                  if (p.name, f) not in self._checked]
+        if not unseen:
+            return
+        wanted = list(dict.fromkeys(p for p, _ in unseen))
+        self.warm_up(wanted, draws)
+        for w in self.warmups:
+            w.wait([p.name for p in wanted])
+        for p in wanted:
+            if programs.JIT_ENABLED and not programs.has_disk_cache(programs.link(p)):
+                print(f"softxenon: compiling the {p.name} shader program (first run only; up to a minute)...",
+                      file=sys.stderr, flush=True)
+        self._checked.update((p.name, f) for p, f in unseen)
 
-_warned = set()
+
+def programs_of(program, draws) -> list:
+    """The programs a frame of ``draws`` with ``program`` runs: the light marker is unlit."""
+    return [program] + ([UNLIT] if any(d.unlit for d in draws) else [])
 
 
-def warn_if_compiling(program_list):
-    """numba's first compile takes a while: say so, once, instead of looking hung."""
-    for p in program_list:
-        if p.name in _warned:
-            continue
-        _warned.add(p.name)
-        module = programs.link(p)
-        if programs.JIT_ENABLED and not programs.has_disk_cache(module):
-            print(f"softxenon: compiling the {p.name} shader program (first run only; up to a minute)...",
-                  file=sys.stderr, flush=True)
+def switchable_programs(shading: str, draws) -> list:
+    """Every program the viewer can switch to, in the order it needs them: the first
+    frame's (``shading``'s and the light marker's), then the other shading's."""
+    first = BUILTIN[shading]
+    return programs_of(first, draws) + [p for p in BUILTIN.values() if p is not first]
 
 
 def render(scene, size=None, shading=None, program: ShaderProgram | None = None, cull_back=False) -> np.ndarray:

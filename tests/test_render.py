@@ -92,7 +92,7 @@ def test_second_run_loads_compiled_kernels_from_disk(tmp_path):
     cmd = [sys.executable, "-m", "softxenon", "render", "--size", "40x30", "-o", str(tmp_path / "a.png")]
     first = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr
-    assert "compiling the phong shader program" in first.stderr
+    assert "compiling the phong and unlit shader programs in" in first.stderr  # worker processes
     second = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert second.returncode == 0 and "compiling" not in second.stderr
 

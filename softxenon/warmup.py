@@ -1,0 +1,206 @@
+"""Compiling the shader programs before they are needed, in worker processes.
+
+From an empty kernel cache numba compiles, for each shader program, its kernels once per
+texture filter the scene uses (the filter is part of the texture's type:
+``raster.texture.filter_of``), seconds each, and the pipeline's own stages once.  Done
+where a frame first needs them, that froze the viewer for half a minute.  Here the
+compiles run in worker processes, one per core, which write numba's disk cache; the
+process that draws then loads the machine code from there.  Not in a thread: numba's
+compiler is Python and would hold the GIL most of the time, starving the viewer's loop.
+
+A job is one program and one filter, e.g. ``("phong", "mipmap")``; a worker takes the
+next job as soon as it has finished one.  The first job also draws a triangle through
+the whole pipeline, so that its own stages (clip, setup, the visibility pass, the
+read-backs) are compiled, once; the others compile only their program's kernels
+(:meth:`Pipeline.compile`).  Once a worker has done a job, the thread here that fed it
+runs the same job again, which now loads the machine code from the disk cache (tens of
+ms, measured: the viewer's frames go on meanwhile); then the job counts as finished.
+Only the built-in programs go to workers, which import them by name: any other is
+compiled where it is first drawn, as before.
+
+A worker on its own (the job lines it reads on stdin; "done" or "error: ..." after each):
+
+    echo "draw phong mipmap" | python -m softxenon.warmup
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from softxenon.raster import program as programs
+from softxenon.shaders import GOURAUD, PHONG, UNLIT
+
+BUILTIN = {p.name: p for p in (PHONG, GOURAUD, UNLIT)}  # what a worker finds by name
+
+
+def _texture(filter: str):
+    """A texture with this filter: its numba type, what the kernels are compiled for, is
+    that of every texture with the same filter."""
+    from softxenon.raster.texture import build_texture
+    from softxenon.textures import WHITE_TEXTURE
+    return build_texture(WHITE_TEXTURE, filter)
+
+
+def filters_of(program, draws) -> list[str]:
+    """The texture filters ``program`` draws with in a frame of ``draws``: the unlit
+    program draws the light marker, the others the lit draws."""
+    return sorted({d.filter for d in draws if d.unlit == (program is UNLIT)})
+
+
+def needed_jobs(program_list, draws) -> list[tuple[str, str]]:
+    """The jobs (program name, filter), in the order of ``program_list``, that drawing
+    ``draws`` with these programs needs and the disk cache does not hold; built-in
+    programs only."""
+    jobs = []
+    for p in program_list:
+        if BUILTIN.get(p.name) is not p:
+            continue
+        module = programs.link(p)
+        jobs += [(p.name, f) for f in filters_of(p, draws)
+                 if (p.name, f) not in jobs and not programs.has_disk_cache(module, _texture(f))]
+    return jobs
+
+
+def compile_job(name: str, filter: str, draw: bool = False) -> None:
+    """Compile program ``name``'s kernels for textures with ``filter`` (numba writes them
+    to its disk cache); with ``draw``, by drawing a triangle with them through the whole
+    pipeline, which compiles the pipeline's own stages too."""
+    from softxenon.raster.pipeline import Pipeline
+    from softxenon.scene import Light, MaterialParams
+    from softxenon.shaders import make_uniforms
+
+    program, texture = BUILTIN[name], _texture(filter)
+    eye = np.eye(4)
+    uniforms = make_uniforms(eye, eye, eye, (0.0, 0.0, 1.0), Light(), MaterialParams())
+    pipeline = Pipeline(8, 8, threads=1)
+    if not draw:
+        pipeline.compile(program, uniforms, texture)
+        return
+    # a triangle over most of the 8x8 framebuffer: x y z, u v, nx ny nz
+    vertices = np.array([[-1, -1, 0, 0, 0, 0, 0, 1], [1, -1, 0, 1, 0, 0, 0, 1], [0, 1, 0, 0.5, 1, 0, 0, 1]],
+                        dtype=np.float32)
+    indices = np.arange(3, dtype=np.uint32)
+    for read_back in (pipeline.image, pipeline.image_rgba):  # softxenon render's, the viewer's
+        pipeline.clear()
+        pipeline.queue(program, vertices, indices, uniforms, texture)
+        read_back()
+    pipeline.clear()
+    pipeline.image()  # a frame with nothing drawn: the plain clear and read-back
+
+
+def _worker() -> int:
+    """Jobs from stdin, one a line ("phong mipmap", or "draw phong mipmap"), until it
+    closes; one line on stdout after each: "done", or "error: what went wrong"."""
+    for line in sys.stdin:
+        words = line.split()
+        try:
+            compile_job(words[-2], words[-1], draw=words[0] == "draw")
+            print("done", flush=True)
+        except Exception as exc:  # noqa: BLE001 - reported; the parent compiles it itself
+            print(f"error: {type(exc).__name__}: {exc}".replace("\n", " "), flush=True)
+    return 0
+
+
+def _worker_env() -> dict:
+    """This process's environment (the cache folders, numba's CPU settings: the workers
+    must compile what this process will look up), with this copy of softxenon first on
+    the path."""
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+class Warmup:
+    """Jobs compiled by worker processes in the background: as many workers as cores
+    (at most one per job), each fed the next job by a thread of this process that waits
+    on its pipe.  :meth:`pending` says whether a program has jobs not finished yet,
+    :meth:`wait` waits for them.  A job that fails (or a worker that dies) counts as
+    finished: the program is then compiled where it is drawn, with a warning."""
+
+    def __init__(self, jobs: list[tuple[str, str]], workers: int | None = None):
+        self.jobs = list(jobs)
+        self._todo = list(jobs)
+        self._left = {}  # program name -> its jobs not finished
+        for name, _ in jobs:
+            self._left[name] = self._left.get(name, 0) + 1
+        self._changed = threading.Condition()
+        self._workers = []
+        self._closing = False
+        count = min(workers or os.cpu_count() or 1, len(jobs))
+        env = _worker_env()
+        for _ in range(count):
+            proc = subprocess.Popen([sys.executable, "-m", "softxenon.warmup"], env=env, text=True,
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            self._workers.append(proc)
+            threading.Thread(target=self._feed, args=(proc,), name="softxenon-warmup", daemon=True).start()
+        atexit.register(self.close)
+
+    @property
+    def workers(self) -> int:
+        return len(self._workers)
+
+    def pending(self, name: str) -> bool:
+        """Whether program ``name`` still has jobs that are not finished."""
+        with self._changed:
+            return self._left.get(name, 0) > 0
+
+    def wait(self, names) -> None:
+        """Until none of these programs has a job left."""
+        with self._changed:
+            while any(self._left.get(n, 0) > 0 for n in names):
+                self._changed.wait()
+
+    def close(self) -> None:
+        """Stop the workers that are still compiling (at exit, or when the viewer closes
+        early); what they had finished stays in the cache."""
+        self._closing = True
+        for proc in self._workers:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+    def _feed(self, proc):
+        alive = True
+        while True:
+            with self._changed:
+                if not self._todo:
+                    break
+                draw = len(self._todo) == len(self.jobs)  # the very first job
+                name, filter = self._todo.pop(0)
+            reply = ""
+            if alive:
+                try:
+                    proc.stdin.write(f"{'draw ' if draw else ''}{name} {filter}\n")
+                    proc.stdin.flush()
+                    reply = proc.stdout.readline().strip()
+                except (OSError, ValueError):  # the worker is gone (killed by close())
+                    pass
+                alive = bool(reply)
+            if reply == "done":
+                try:  # the same calls here load what the worker compiled (tens of ms), off the
+                    compile_job(name, filter, draw)  # caller's thread: its frames go on meanwhile
+                except Exception as exc:  # noqa: BLE001 - then the frame that needs it compiles it
+                    reply = f"error: {type(exc).__name__}: {exc}"
+            if reply != "done" and not self._closing:
+                why = reply.removeprefix("error: ") or "the worker stopped"
+                print(f"softxenon: warning: compiling {name} for {filter} textures in the background failed "
+                      f"({why}); it is compiled when first drawn", file=sys.stderr, flush=True)
+            with self._changed:
+                self._left[name] -= 1
+                self._changed.notify_all()
+        try:
+            proc.stdin.close()  # the worker's loop ends
+        except OSError:
+            pass
+
+
+if __name__ == "__main__":
+    raise SystemExit(_worker())
