@@ -399,6 +399,9 @@ def test_overlay_readout_and_help():
     s = fresh(shading="gouraud")
     text = overlay.readout_text(s, 12.5)
     assert "12.5 fps" in text and "Gouraud" in text and "ambient" in text and "shininess" in text
+    # switched to Gouraud while it compiles: the frames, and the readout, are still Phong's
+    waiting = overlay.readout_text(s, 12.5, "phong", "compiling Gouraud... 3 s").splitlines()
+    assert "Phong [F]" in waiting[0] and waiting[1] == "compiling Gouraud... 3 s"
     out = overlay.overlaid(frame, text, s.help_visible)
     assert out is not frame and (frame[..., :3] == 77).all()  # the CPU frame is untouched
     changed = (top_down(out) != top_down(frame)).any(axis=2)

@@ -100,10 +100,10 @@ def test_no_opengl_is_one_clear_line():
 
 
 class Viewer:
-    def __init__(self, display, tmp_path, *args, hook=True):
+    def __init__(self, display, tmp_path, *args, hook=True, env=None):
         self.display = display
         self.state_file = tmp_path / "state.json"
-        env = _env_without_display()
+        env = dict(_env_without_display(), **(env or {}))
         env.update(DISPLAY=display)
         if hook:
             env.update(SOFTXENON_VIEWER_STATE_FILE=str(self.state_file))
@@ -147,6 +147,23 @@ class Viewer:
                     return d
             time.sleep(0.05)
         raise AssertionError(f"timed out; last state: {last and last['state']}; stderr: {self.stderr()}")
+
+    def watch(self, predicate, timeout):
+        """Every dump seen (each frame number, shading and readout once) until one for
+        which ``predicate`` holds, the last; for a viewer that does not settle."""
+        deadline = time.monotonic() + timeout
+        seen = []
+        while time.monotonic() < deadline:
+            assert self.proc.poll() is None, f"viewer exited: {self.stderr()}"
+            d = self.read()
+            if d is not None and (not seen or [seen[-1][k] for k in ("number", "shading", "compiling")]
+                                  != [d[k] for k in ("number", "shading", "compiling")]):
+                seen.append(d)
+                if predicate(d):
+                    return seen
+            time.sleep(0.03)
+        raise AssertionError(f"timed out; last: {seen and {k: seen[-1][k] for k in ('number', 'shading', 'compiling')}}; "
+                             f"stderr: {self.stderr()}")
 
     def stderr(self):
         self.err.flush()
@@ -255,6 +272,46 @@ def test_viewer_end_to_end(xvfb, tmp_path):
         v.xdotool("key", "Escape")
         assert v.proc.wait(20) == 0
         assert "fps" in v.stderr()
+    finally:
+        v.close()
+
+
+@pytest.mark.xvfb
+@pytest.mark.slow
+def test_cold_start_stays_live_while_the_programs_compile(xvfb, tmp_path):
+    """From an empty kernel cache (a private one), the programs compile in worker
+    processes (softxenon.warmup) while the window stays live: a dark frame saying
+    "compiling Phong...", redrawn as the seconds go by, then Phong as soon as it is
+    ready.  F pressed then, with Gouraud still compiling, keeps Phong frames coming
+    (--continuous: the frame numbers go on), saying "compiling Gouraud...", until
+    Gouraud is ready and the frames switch to it.  Only generous time-outs: a cold start
+    takes 15-40 s here."""
+    cache = tmp_path / "cache"
+    v = Viewer(xvfb, tmp_path, "--size", "160x120", "--continuous",
+               env=dict(SOFTXENON_CACHE_DIR=str(cache / "kernels"), NUMBA_CACHE_DIR=str(cache / "numba")))
+    try:
+        seen = v.watch(lambda d: d["shading"] == "phong", timeout=300)
+        waiting, first = seen[:-1], seen[-1]
+        assert waiting and all(d["shading"] is None and d["number"] == 0 for d in waiting)
+        assert all(d["compiling"].startswith("compiling Phong... ") for d in waiting)
+        assert len({d["compiling"] for d in waiting}) >= 2, "the readout was not redrawn while compiling"
+        assert not waiting[-1]["frame"].any() and np.array_equal(waiting[-1]["window"], waiting[-1]["shown"])
+        assert first["number"] >= 1 and first["compiling"] is None and first["frame"].any()
+
+        v.xdotool("key", "f")  # Gouraud's jobs come after Phong's and the marker's: still compiling
+        seen = v.watch(lambda d: d["shading"] == "gouraud", timeout=300)
+        meanwhile, switched = seen[:-1], seen[-1]
+        compiling = [d for d in meanwhile if d["state"]["shading"] == "gouraud"]
+        assert compiling and all(d["shading"] == "phong" and d["compiling"].startswith("compiling Gouraud... ")
+                                 for d in compiling)
+        numbers = [d["number"] for d in compiling]
+        assert len(set(numbers)) >= 3 and numbers == sorted(numbers), "Phong frames stopped while Gouraud compiled"
+        assert switched["compiling"] is None and switched["state"]["shading"] == "gouraud"
+        assert np.array_equal(switched["window"], switched["shown"])
+
+        v.xdotool("key", "Escape")
+        assert v.proc.wait(20) == 0
+        assert "compiling the phong, unlit and gouraud shader programs in" in v.stderr()
     finally:
         v.close()
 

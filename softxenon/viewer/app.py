@@ -8,13 +8,18 @@ a copy and shows it while this thread goes on to the next frame.  When nothing c
 nothing is re-rendered (``--continuous`` renders every frame anyway, e.g. to measure the
 frame rate).
 
+No frame waits for numba: the shader programs the viewer can switch to are compiled in
+worker processes from the start (softxenon.warmup, an empty kernel cache only).  Until a
+shading's programs are ready, the frames keep the shading they have, or are a dark frame
+before the first, and the readout says "compiling Gouraud... 3 s".
+
 Test hook: with ``SOFTXENON_VIEWER_STATE_FILE=path.json`` in the environment, every
 frame shown also writes ``path.frame.png`` (the CPU frame), ``path.shown.png`` (what was
 uploaded: the frame plus the overlay), ``path.window.png`` (the window's back buffer,
 read with glReadPixels before swapping) and then ``path.json`` (the ViewerState, the
-frame number and the SHA-256 of each image's pixels, so a reader can tell the files
-belong together).  With the hook on, any change of the state (a key let go, too) shows
-and dumps a frame.
+frame number, the shading the frame has and what is compiling, and the SHA-256 of each
+image's pixels, so a reader can tell the files belong together).  With the hook on, any
+change of the state (a key let go, too) or of the readout shows and dumps a frame.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import json
 import os
 import sys
 import time
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -115,7 +121,7 @@ def _rgb(frame) -> np.ndarray:
     return np.ascontiguousarray(top_down(frame))
 
 
-def _dump(path: Path, state, frame, shown, window, number, fps, scene):
+def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling):
     frame, shown = _rgb(frame), _rgb(shown)
     stem = str(path.with_suffix(""))
     save_png(frame, stem + ".frame.png")
@@ -123,6 +129,7 @@ def _dump(path: Path, state, frame, shown, window, number, fps, scene):
     if window is not None:
         save_png(window, stem + ".window.png")
     d = {"frame": number, "fps": fps, "state": state.to_dict(), "scene": str(scene.path) if scene.path else None,
+         "shading": shading, "compiling": compiling,  # the frame's shading (None: none ready yet)
          "sha256": {"frame": _sha(frame), "shown": _sha(shown), "window": _sha(window) if window is not None else None}}
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(d))
@@ -145,6 +152,12 @@ def _splash(state, text):
     frame = np.zeros((max(state.height, 1), max(state.width, 1), 3), np.uint8)
     overlay.blend(frame, overlay.text_patch(text), 6, 6)
     return frame
+
+
+@lru_cache(maxsize=1)
+def _dark(height, width):
+    """The frame shown until the first program is ready: black, at the window's size."""
+    return gl_rows(np.zeros((max(height, 1), max(width, 1), 3), np.uint8))
 
 
 def run(args) -> int:
@@ -170,19 +183,34 @@ def run(args) -> int:
 
 
 def _loop(args, scene, state, window, hook) -> int:
-    from softxenon.render import Renderer
+    from softxenon.render import Renderer, switchable_programs
     from softxenon.scene import prepare
 
     print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
           file=sys.stderr, flush=True)
     controls.resize(state, *window.framebuffer_size())
-    window.show(gl_rows(_splash(state, "softxenon: loading the scene and compiling the shaders...")))
+    window.show(gl_rows(_splash(state, "softxenon: loading the scene...")))
     window.poll()
 
     renderer = Renderer()
     draws = prepare(scene, renderer.resources)
+    # compiled in the background (softxenon.warmup): the first frame's programs first,
+    # then the other shading's, so that F finds it ready or nearly
+    renderer.warm_up(switchable_programs(state.shading, draws), draws)
+    try:
+        return _frames(args, scene, state, window, hook, renderer, draws)
+    finally:
+        for w in renderer.warmups:
+            w.close()  # quitting early: stop compiling
+
+
+def _frames(args, scene, state, window, hook, renderer, draws) -> int:
+    from softxenon.shaders import BUILTIN
+
     rate = FrameRate()
     frame = None
+    drawn = None  # the shading the frames have: the state's, once its programs are ready
+    waiting_since = None  # when the state's shading started to wait for its programs
     last_key = last_text = last_dumped = None
     last_render_end = None
     frames = 0
@@ -206,12 +234,24 @@ def _loop(args, scene, state, window, hook) -> int:
             previous = time.perf_counter()
             continue
 
-        key = controls.render_key(state)
+        # no frame waits for a compile: until the state's shading is ready, frames keep
+        # the one they have (before the first, any that is ready), saying what compiles
+        if renderer.ready(BUILTIN[state.shading], draws):
+            drawn, waiting_since = state.shading, None
+        else:
+            waiting_since = waiting_since or now
+            if drawn is None:
+                drawn = next((name for name, p in BUILTIN.items() if renderer.ready(p, draws)), None)
+        compiling = (None if waiting_since is None else
+                     f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
+
+        key = (controls.render_key(state), drawn)
         rendered = False
-        if frame is None or key != last_key or args.continuous:
+        if drawn is not None and (frame is None or key != last_key or args.continuous):
             start = time.perf_counter()
             controls.apply_to_scene(state, scene, draws)
-            frame = renderer.render_rgba(scene, draws=draws)  # bottom-up RGBA: uploaded as it is
+            # bottom-up RGBA: uploaded as it is
+            frame = renderer.render_rgba(scene, program=BUILTIN[drawn], draws=draws)
             end = time.perf_counter()
             # continuous rendering: frame-to-frame time; otherwise the time this frame took
             rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
@@ -223,30 +263,32 @@ def _loop(args, scene, state, window, hook) -> int:
         if rate.fps is None or fps is None or now - fps_at >= 0.25:
             fps, fps_at = rate.fps, now  # the readout's figure, updated 4 times a second:
             # a new text each frame would cost 3-4 ms of drawing it (the patches are cached)
-        text = (None if args.no_overlay else overlay.readout_text(state, fps), state.help_visible)
-        dumped = state.to_dict() if hook is not None else None  # the hook also reports key-ups
+        readout = None if args.no_overlay else overlay.readout_text(state, fps, drawn, compiling)
+        text = (readout, state.help_visible)
+        dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
+            picture = frame if frame is not None else _dark(state.height, state.width)
             if hook is None:
                 # to the display thread, which draws the overlay and shows the frame while
                 # this thread renders the next one
-                window.present(frame, prepare=lambda f, text=text: overlay.overlaid(f, *text))
+                window.present(picture, prepare=lambda f, text=text: overlay.overlaid(f, *text))
                 pixels = None
             else:
-                shown = overlay.overlaid(frame, *text)
+                shown = overlay.overlaid(picture, *text)
                 pixels = window.show(shown, readback=True)
             last_text, last_dumped = text, dumped
             if fps and rendered:
-                window.set_title(f"softxenon - {fps:.1f} fps - {state.shading}")
+                window.set_title(f"softxenon - {fps:.1f} fps - {drawn}")
             if hook is not None:
-                _dump(hook, state, frame, shown, pixels, frames, fps, scene)
+                _dump(hook, state, picture, shown, pixels, frames, fps, scene, drawn, compiling)
         if args.frames is not None and frames >= args.frames:
             break
-        if not rendered and not args.continuous:
-            window.poll(0.02)  # idle: wait for an event instead of spinning
+        if not rendered and (not args.continuous or drawn is None):
+            window.poll(0.02)  # idle (or waiting for a compile): wait for an event instead of spinning
 
     if rate.mean_fps:
         w, h = scene.size
         print(f"softxenon: {rate.frames} frames rendered, {rate.mean_fps:.1f} fps "
-              f"({1000.0 / rate.mean_fps:.0f} ms per frame, last size {w}x{h}, {scene.shading})",
+              f"({1000.0 / rate.mean_fps:.0f} ms per frame, last size {w}x{h}, {drawn})",
               file=sys.stderr, flush=True)
     return 0

@@ -75,10 +75,17 @@ def _signed(v) -> str:
     return " ".join(f"{x:+.2f}" for x in v)
 
 
-def readout_text(state: controls.ViewerState, fps: float | None) -> str:
+SHADING_NAMES = {"phong": "Phong", "gouraud": "Gouraud"}
+
+
+def readout_text(state: controls.ViewerState, fps: float | None, shown: str | None = None,
+                 compiling: str | None = None) -> str:
+    """The readout: ``shown`` is the shading the frame has (default: the state's), and
+    ``compiling`` a line saying what is being compiled meanwhile, if anything."""
     fps_text = f"{fps:5.1f} fps" if fps else "  --- fps"
-    shading = {"phong": "Phong", "gouraud": "Gouraud"}[state.shading]
-    lines = [f"{fps_text}  {shading} [F]   H: help"]
+    lines = [f"{fps_text}  {SHADING_NAMES[shown or state.shading]} [F]   H: help"]
+    if compiling:
+        lines.append(compiling)
     sel = state.selected
     if sel == "shininess":
         lines.append("selected: shininess [KP0]")
