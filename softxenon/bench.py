@@ -13,10 +13,14 @@ get it; the reference images use ``no_aos_sampling`` instead, which is slower.
 
 Outside the table (selected by ``--case`` like the rest):
 
-``startup_warm`` / ``startup_cold``
-    wall time of a fresh ``softxenon render --size 64x48 -q`` with the kernel cache as it
-    is, and with an empty one (temporary SOFTXENON_CACHE_DIR and NUMBA_CACHE_DIR: numba
-    compiles everything, tens of seconds);
+``startup_warm``
+    wall time of a fresh ``softxenon render --size 64x48 -q`` with the kernel cache as it is;
+``startup_cold``
+    a fresh process with an empty kernel cache (temporary SOFTXENON_CACHE_DIR and
+    NUMBA_CACHE_DIR) starting as the viewer does, headless: the time to its first frame
+    (64x48, Phong: the pipeline's stages, Phong and the light marker's unlit program
+    compiled) and until every program the viewer can switch to is ready (Gouraud too),
+    the compiles running in worker processes (softxenon.warmup);
 ``memory_1m``
     peak resident memory (VmHWM, else ru_maxrss) of a fresh process rendering the 1M-triangle
     sphere once on the CPU; for comparison, the 1k-triangle sphere (the process's baseline:
@@ -198,23 +202,61 @@ def _softxenon_cmd(*args):
     return [sys.executable, "-m", "softxenon", *args]
 
 
-def time_first_frame(cold: bool) -> dict:
-    """Wall time of a fresh process rendering one small frame (imports, kernels, draw)."""
+def time_first_frame() -> dict:
+    """Wall time of a fresh process rendering one small frame (imports, kernels, draw),
+    with the kernel cache as it is."""
     with tempfile.TemporaryDirectory(prefix="softxenon-bench-") as tmp:
-        env = dict(os.environ)
-        if cold:
-            env["SOFTXENON_CACHE_DIR"] = str(Path(tmp) / "kernels")
-            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba")
         cmd = _softxenon_cmd("render", "--size", "64x48", "-q", "-o", str(Path(tmp) / "out.png"))
-        runs = 1 if cold else 2  # warm: the first run makes sure the cache is filled
         seconds = None
-        for _ in range(runs):
+        for _ in range(2):  # the first run makes sure the cache is filled
             t = time.perf_counter()
-            proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+            proc = subprocess.run(cmd, capture_output=True, text=True)
             seconds = time.perf_counter() - t
             if proc.returncode != 0:
                 return dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
         return dict(seconds=seconds, message=proc.stderr.strip())
+
+
+# The viewer's start without a window: its warm-up, its first frame, then the rest
+_COLD_CHILD = """
+from softxenon.render import Renderer, switchable_programs
+from softxenon.scene import load_scene_or_obj, prepare
+scene = load_scene_or_obj(None).with_options(size=(64, 48), shading="phong")
+renderer = Renderer()
+draws = prepare(scene, renderer.resources)
+wanted = switchable_programs(scene.shading, draws)
+renderer.warm_up(wanted, draws)
+renderer.render(scene, draws=draws)
+print("first frame", flush=True)
+for w in renderer.warmups:
+    w.wait([p.name for p in wanted])
+print("all ready", ", ".join(p.name for p in wanted), flush=True)
+"""
+
+
+def time_cold_start(child: str = _COLD_CHILD) -> dict:
+    """From an empty kernel cache, a fresh process starting as the viewer does: the wall
+    time to its first frame and until all the programs it can switch to are ready (the
+    moments it prints each, timed here)."""
+    with tempfile.TemporaryDirectory(prefix="softxenon-bench-") as tmp:
+        env = dict(os.environ, SOFTXENON_CACHE_DIR=str(Path(tmp) / "kernels"), NUMBA_CACHE_DIR=str(Path(tmp) / "numba"))
+        times = {}
+        with open(Path(tmp) / "stderr.txt", "w+") as err:
+            t = time.perf_counter()
+            proc = subprocess.Popen([sys.executable, "-c", child], env=env, stdout=subprocess.PIPE, stderr=err,
+                                    text=True)
+            for line in proc.stdout:
+                if line.startswith("first frame"):
+                    times["first_frame_seconds"] = time.perf_counter() - t
+                elif line.startswith("all ready"):
+                    times["all_ready_seconds"] = time.perf_counter() - t
+                    times["programs"] = line.split(None, 2)[2].strip().split(", ")
+            proc.wait()
+            err.seek(0)
+            message = err.read().strip()
+        if proc.returncode != 0 or len(times) < 3:
+            return dict(error=(message or f"exit status {proc.returncode}")[-500:])
+        return dict(times, message=message)
 
 
 _MEMORY_CHILD = """
@@ -368,11 +410,15 @@ def format_table(result) -> str:
     extra = result.get("extra", {})
     if extra:
         out.append("")
-    for key, label in (("startup_warm", "first frame, fresh process, warm kernel cache"),
-                       ("startup_cold", "first frame, fresh process, cold kernel cache")):
-        if key in extra:
-            e = extra[key]
-            out.append(f"{label}: " + (f"{e['seconds']:.2f} s" if "seconds" in e else f"failed: {e['error']}"))
+    if "startup_warm" in extra:
+        e = extra["startup_warm"]
+        out.append("first frame, fresh process, warm kernel cache: "
+                   + (f"{e['seconds']:.2f} s" if "seconds" in e else f"failed: {e['error']}"))
+    if "startup_cold" in extra:
+        e = extra["startup_cold"]
+        out.append("fresh process, cold kernel cache: "
+                   + (f"first frame {e['first_frame_seconds']:.1f} s, {', '.join(e['programs'])} all ready "
+                      f"{e['all_ready_seconds']:.1f} s" if "all_ready_seconds" in e else f"failed: {e['error']}"))
     if "memory_1m" in extra:
         mem = extra["memory_1m"]
         labels = {"cpu_1m": "1M-triangle sphere, CPU", "cpu_1k": "1k-triangle sphere, CPU (baseline)",
@@ -464,9 +510,9 @@ def run(args) -> int:
         if not args.json:
             print(f"  {e} ...", file=sys.stderr, flush=True)
         if e == "startup_warm":
-            result["extra"][e] = time_first_frame(cold=False)
+            result["extra"][e] = time_first_frame()
         elif e == "startup_cold":
-            result["extra"][e] = time_first_frame(cold=True)
+            result["extra"][e] = time_cold_start()
         elif e == "memory_1m":
             size = SPHERE_SIZES["1280"]
             mem = {"size": f"{size[0]}x{size[1]}", "cpu_1m": peak_memory("cpu", size),

@@ -68,6 +68,20 @@ def test_bench_json_quick_case(capsys):
     assert result["extra"] == {}  # startup and memory runs are not selected by this filter
 
 
+def test_cold_start_times_the_first_frame_and_all_programs_ready():
+    # the plumbing, with a child that only says its two lines (the real one compiles for
+    # tens of seconds: test_render and test_viewer_xvfb run cold starts)
+    child = ("import os, time; assert 'bench' in os.environ['SOFTXENON_CACHE_DIR']; "
+             "print('first frame', flush=True); time.sleep(0.2); print('all ready phong, unlit, gouraud', flush=True)")
+    e = bench.time_cold_start(child)
+    assert 0 < e["first_frame_seconds"] < e["all_ready_seconds"] and e["programs"] == ["phong", "unlit", "gouraud"]
+    assert "error" in bench.time_cold_start("raise SystemExit('no kernels today')")
+    text = bench.format_table(dict(frames=1, machine=dict(cpus=2, load_before="0.00"), gl={}, cases=[],
+                                   extra={"startup_cold": e, "startup_warm": dict(seconds=1.25)}))
+    assert "first frame, fresh process, warm kernel cache: 1.25 s" in text
+    assert "fresh process, cold kernel cache: first frame " in text and "phong, unlit, gouraud all ready" in text
+
+
 def test_bench_unknown_case_is_a_user_error(capsys):
     assert main(["bench", "--case", "no_such_case"]) == 2
     assert "no case matches" in capsys.readouterr().err
