@@ -57,7 +57,7 @@ import numpy as np
 
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL
 from softxenon.raster.framebuffer import clear_buffers, convert_to_image, rgba8
-from softxenon.raster.jit import njit, njit_noalias
+from softxenon.raster.jit import njit, njit_noalias, shader_function
 from softxenon.raster.texture import filter_of
 
 BANDS = 32  # row bands, shared out between threads (pipeline.py)
@@ -68,7 +68,10 @@ varyings_of = None      # bound by program.link(): (frag[0, i], ..., frag[V - 1,
 interpolate_varyings = None  # bound by program.link(): frag[k, i] from the weights, k < V
 
 
-@njit(cache=True, inline="always")
+# The small helpers are inlined by LLVM (jit.shader_function), compiled once each, not by
+# numba (inline="always"), which typed them again inside every variant of every kernel
+# that calls them: half of draw_triangles' compile time, seven variants a cold start.
+@shader_function
 def top_left_bias(dx, dy):
     """0 for a bottom or left edge (a centre on it is inside), -1 otherwise (see conventions)."""
     if dy < 0 or (dy == 0 and dx > 0):
@@ -76,7 +79,7 @@ def top_left_bias(dx, dy):
     return -1
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
     """Perspective-correct (u, v) = varyings 0 and 1 at barycentrics l0, l1, l2."""
     q0 = l0 * iw0
@@ -88,7 +91,7 @@ def perspective_uv(l0, l1, l2, iw0, iw1, iw2, varyings, i0, i1, i2):
     return u, v
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def edge_functions(win_xy, vid, t, px, py):
     """Triangle t's edge steps and its three edge functions at the centre of pixel
     (px, py): (a0, b0, a1, b1, a2, b2, e0, e1, e2).  Edge k is opposite vertex k and
@@ -108,7 +111,7 @@ def edge_functions(win_xy, vid, t, px, py):
             a0 * (cx - x1) + b0 * (cy - y1), a1 * (cx - x2) + b1 * (cy - y2), a2 * (cx - x0) + b2 * (cy - y0))
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def edge_span(e, step, lo, hi):
     """Narrow [lo, hi) to the columns dx where the edge function e + step * dx can be
     >= 0 (one column of slack each side, so float rounding never cuts a pixel off)."""
@@ -121,7 +124,7 @@ def edge_span(e, step, lo, hi):
     return lo, hi
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def row_span(e0, e1, e2, step0, step1, step2, n):
     """The part [lo, hi) of a row of n pixels where all three edge functions (stepping
     by step_k per pixel) can be >= 0: long rows of big triangles skip the pixels outside.
@@ -135,7 +138,7 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
     return min(max(lo, 0), hi), hi  # 0 <= lo <= hi <= n, empty when outside
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def band_layout(height):
     """(number of row bands, rows per band) for a framebuffer ``height`` rows high (at
     least one band of one row: a zero-height framebuffer has one empty band)."""
@@ -143,7 +146,7 @@ def band_layout(height):
     return n_bands, max((height + n_bands - 1) // n_bands, 1)
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def band_rows_of(band, band_rows, height):
     """The rows [y0, y1) of one band (band_layout)."""
     return band * band_rows, min(band * band_rows + band_rows, height)
