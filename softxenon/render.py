@@ -102,20 +102,23 @@ class Renderer:
     def _make_ready(self, program, draws):
         """Before a frame: the first time a program is drawn with (textures of a filter
         it has not drawn yet), compile what it needs in the background and wait for it,
-        or for the part of a warm-up already under way.  A program no worker can compile
-        (not a built-in one) is compiled here when drawn, after a word that it takes a while."""
+        or for the part of a warm-up already under way.  A program no worker can import
+        (not a built-in one) is compiled here meanwhile, after a word that it takes a while."""
         unseen = [(p, f) for p in programs_of(program, draws) for f in warmup.filters_of(p, draws)
                   if (p.name, f) not in self._checked]
         if not unseen:
             return
         wanted = list(dict.fromkeys(p for p, _ in unseen))
         self.warm_up(wanted, draws)
+        for p in wanted:  # one no worker can import: compiled here meanwhile
+            if programs.JIT_ENABLED and warmup.BUILTIN.get(p.name) is not p:
+                if not programs.has_disk_cache(programs.link(p)):
+                    print(f"softxenon: compiling the {p.name} shader program (first run only; up to a minute)...",
+                          file=sys.stderr, flush=True)
+                for f in warmup.filters_of(p, draws):
+                    warmup.compile_program(p, f)
         for w in self.warmups:
             w.wait([p.name for p in wanted])
-        for p in wanted:
-            if programs.JIT_ENABLED and not programs.has_disk_cache(programs.link(p)):
-                print(f"softxenon: compiling the {p.name} shader program (first run only; up to a minute)...",
-                      file=sys.stderr, flush=True)
         self._checked.update((p.name, f) for p, f in unseen)
 
 

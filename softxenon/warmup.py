@@ -68,15 +68,15 @@ def needed_jobs(program_list, draws) -> list[tuple[str, str]]:
     return jobs
 
 
-def compile_job(name: str, filter: str, draw: bool = False) -> None:
-    """Compile program ``name``'s kernels for textures with ``filter`` (numba writes them
-    to its disk cache); with ``draw``, by drawing a triangle with them through the whole
-    pipeline, which compiles the pipeline's own stages too."""
+def compile_program(program, filter: str, draw: bool = False) -> None:
+    """Compile ``program``'s kernels for textures with ``filter``, or load them from the
+    disk cache (numba writes what it compiles there); with ``draw``, by drawing a
+    triangle with them through the whole pipeline, which compiles its own stages too."""
     from softxenon.raster.pipeline import Pipeline
     from softxenon.scene import Light, MaterialParams
     from softxenon.shaders import make_uniforms
 
-    program, texture = BUILTIN[name], _texture(filter)
+    texture = _texture(filter)
     eye = np.eye(4)
     uniforms = make_uniforms(eye, eye, eye, (0.0, 0.0, 1.0), Light(), MaterialParams())
     pipeline = Pipeline(8, 8, threads=1)
@@ -101,7 +101,7 @@ def _worker() -> int:
     for line in sys.stdin:
         words = line.split()
         try:
-            compile_job(words[-2], words[-1], draw=words[0] == "draw")
+            compile_program(BUILTIN[words[-2]], words[-1], draw=words[0] == "draw")
             print("done", flush=True)
         except Exception as exc:  # noqa: BLE001 - reported; the parent compiles it itself
             print(f"error: {type(exc).__name__}: {exc}".replace("\n", " "), flush=True)
@@ -186,7 +186,7 @@ class Warmup:
                 alive = bool(reply)
             if reply == "done":
                 try:  # the same calls here load what the worker compiled (tens of ms), off the
-                    compile_job(name, filter, draw)  # caller's thread: its frames go on meanwhile
+                    compile_program(BUILTIN[name], filter, draw)  # caller's thread: frames go on
                 except Exception as exc:  # noqa: BLE001 - then the frame that needs it compiles it
                     reply = f"error: {type(exc).__name__}: {exc}"
             if reply != "done" and not self._closing:
