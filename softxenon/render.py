@@ -39,8 +39,8 @@ class Renderer:
         A frame with one of them waits for it; the viewer asks :meth:`ready` first."""
         if not programs.JIT_ENABLED:
             return []
-        busy = {name for w in self.warmups for name, _ in w.jobs if w.pending(name)}
-        jobs = [job for job in warmup.needed_jobs(list(program_list), draws) if job[0] not in busy]
+        tried = {job for w in self.warmups for job in w.jobs}  # under way, done, or failed
+        jobs = [job for job in warmup.needed_jobs(list(program_list), draws) if job not in tried]
         if not jobs:
             return []
         try:

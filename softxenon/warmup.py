@@ -121,7 +121,7 @@ def _worker_env() -> dict:
 class Warmup:
     """Jobs compiled by worker processes in the background: as many workers as cores
     (at most one per job), each fed the next job by a thread of this process that waits
-    on its pipe.  :meth:`pending` says whether a program has jobs not finished yet,
+    on its pipe.  :meth:`pending` says whether a program's kernels are not all here yet,
     :meth:`wait` waits for them.  A job that fails (or a worker that dies) counts as
     finished: the program is then compiled where it is drawn, with a warning."""
 
@@ -131,8 +131,9 @@ class Warmup:
         self._left = {}  # program name -> its jobs not finished
         for name, _ in jobs:
             self._left[name] = self._left.get(name, 0) + 1
+        self._stages_left = bool(jobs)  # the first job, which also does the pipeline's stages
         self._changed = threading.Condition()
-        self._workers = []
+        self._workers, self._feeders = [], []
         self._closing = False
         count = min(workers or os.cpu_count() or 1, len(jobs))
         env = _worker_env()
@@ -140,7 +141,9 @@ class Warmup:
             proc = subprocess.Popen([sys.executable, "-m", "softxenon.warmup"], env=env, text=True,
                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE)
             self._workers.append(proc)
-            threading.Thread(target=self._feed, args=(proc,), name="softxenon-warmup", daemon=True).start()
+            feeder = threading.Thread(target=self._feed, args=(proc,), name="softxenon-warmup", daemon=True)
+            feeder.start()
+            self._feeders.append(feeder)
         atexit.register(self.close)
 
     @property
@@ -148,24 +151,32 @@ class Warmup:
         return len(self._workers)
 
     def pending(self, name: str) -> bool:
-        """Whether program ``name`` still has jobs that are not finished."""
+        """Whether program ``name`` has jobs here that are not finished (or the first
+        job, which its frames need too, is not)."""
         with self._changed:
-            return self._left.get(name, 0) > 0
+            return self._pending(name)
+
+    def _pending(self, name):
+        return name in self._left and (self._left[name] > 0 or self._stages_left)
 
     def wait(self, names) -> None:
-        """Until none of these programs has a job left."""
+        """Until none of these programs is pending."""
         with self._changed:
-            while any(self._left.get(n, 0) > 0 for n in names):
+            while any(self._pending(n) for n in names):
                 self._changed.wait()
 
     def close(self) -> None:
         """Stop the workers that are still compiling (at exit, or when the viewer closes
-        early); what they had finished stays in the cache."""
+        early; what they had finished stays in the cache), and let the threads that fed
+        them finish what they were loading."""
         self._closing = True
         for proc in self._workers:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+        for feeder in self._feeders:
+            if feeder is not threading.current_thread():
+                feeder.join(timeout=10)
 
     def _feed(self, proc):
         alive = True
@@ -195,6 +206,7 @@ class Warmup:
                       f"({why}); it is compiled when first drawn", file=sys.stderr, flush=True)
             with self._changed:
                 self._left[name] -= 1
+                self._stages_left = self._stages_left and not draw
                 self._changed.notify_all()
         try:
             proc.stdin.close()  # the worker's loop ends

@@ -153,17 +153,16 @@ class Viewer:
         which ``predicate`` holds, the last; for a viewer that does not settle."""
         deadline = time.monotonic() + timeout
         seen = []
+        brief = lambda d: {k: d[k] for k in ("number", "shading", "compiling")}  # noqa: E731
         while time.monotonic() < deadline:
             assert self.proc.poll() is None, f"viewer exited: {self.stderr()}"
             d = self.read()
-            if d is not None and (not seen or [seen[-1][k] for k in ("number", "shading", "compiling")]
-                                  != [d[k] for k in ("number", "shading", "compiling")]):
+            if d is not None and (not seen or brief(seen[-1]) != brief(d)):
                 seen.append(d)
                 if predicate(d):
                     return seen
             time.sleep(0.03)
-        raise AssertionError(f"timed out; last: {seen and {k: seen[-1][k] for k in ('number', 'shading', 'compiling')}}; "
-                             f"stderr: {self.stderr()}")
+        raise AssertionError(f"timed out; last: {seen and brief(seen[-1])}; stderr: {self.stderr()}")
 
     def stderr(self):
         self.err.flush()
