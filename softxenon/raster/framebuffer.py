@@ -15,11 +15,11 @@ top-down H x W x 3 uint8 image everything else uses.
 import numpy as np
 
 from softxenon.raster.conventions import DEPTH_CLEAR
-from softxenon.raster.jit import njit, njit_noalias
+from softxenon.raster.jit import njit, njit_noalias, shader_function
 from softxenon.raster.texture import unpack_texels
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def unorm8(v):
     """One channel as GL stores it in an 8-bit buffer: clamp to [0, 1], round(v * 255),
     in float32 (0.3 -> 76, not 77); NaN -> 0."""
@@ -28,7 +28,7 @@ def unorm8(v):
     return np.uint32(np.rint(v * np.float32(255.0)))
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def rgba8(r, g, b):
     """A colour as the RGBA8 colour buffer holds it: r | g << 8 | b << 16 | 255 << 24."""
     return unorm8(r) | (unorm8(g) << np.uint32(8)) | (unorm8(b) << np.uint32(16)) | np.uint32(0xFF000000)

@@ -88,7 +88,7 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
 # numba *type*: every kernel is compiled once per filter, and the sampler's choice of
 # filter is settled at compile time.  Were it a number, the SIMD shading loop would
 # carry all three filters and pick one per fragment (a nearest texture paid for trilinear).
-@njit(cache=True, inline="always")
+@shader_function
 def filter_of(tex):
     """FILTER_NEAREST, FILTER_LINEAR or FILTER_MIPMAP: a compile-time constant in numba."""
     return len(tex.filter)
