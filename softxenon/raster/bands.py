@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from softxenon.raster.jit import njit, njit_noalias
+from softxenon.raster.jit import njit, njit_noalias, shader_function
 
 BANDS = 32  # row bands, shared out between threads
 
@@ -30,7 +30,7 @@ class Bins(NamedTuple):
     extent: np.ndarray      # int64 (4,): x0, y0, x1, y1, the box around all the triangles' boxes
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def band_layout(height):
     """(number of row bands, rows per band) for a framebuffer ``height`` rows high (at
     least one band of one row: a zero-height framebuffer has one empty band)."""
@@ -38,7 +38,7 @@ def band_layout(height):
     return n_bands, max((height + n_bands - 1) // n_bands, 1)
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def band_rows_of(band, band_rows, height):
     """The rows [y0, y1) of one band (band_layout)."""
     return band * band_rows, min(band * band_rows + band_rows, height)
@@ -110,7 +110,12 @@ def bands_to_rgba(rgba, out, share):
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
         y0, y1 = band_rows_of(band, band_rows, height)
-        out[y0:y1] = rgba[y0:y1]
+        # a loop, not out[y0:y1] = rgba[y0:y1]: numba's slice assignment brings its
+        # shape-mismatch error message, string formatting that takes seconds to compile
+        for y in range(y0, y1):
+            src, dst = rgba[y], out[y]
+            for x in range(src.shape[0]):
+                dst[x] = src[x]
 
 
 # noalias (the arrays never overlap) and no branches: both loops run 8 values at a time

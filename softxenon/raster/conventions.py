@@ -34,7 +34,7 @@ viewport sideways are not cut there, the rasterizer's bounding box simply stops 
 framebuffer edge.  The band only keeps fixed-point coordinates small enough for int64.
 """
 
-from softxenon.raster.jit import njit
+from softxenon.raster.jit import shader_function
 
 SUBPIXEL_BITS = 8
 SUBPIXEL = 1 << SUBPIXEL_BITS      # fixed-point units per pixel
@@ -50,7 +50,7 @@ FILTER_MIPMAP = 2
 FILTER_CODES = {"nearest": FILTER_NEAREST, "linear": FILTER_LINEAR, "mipmap": FILTER_MIPMAP}
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def is_top_left(dx, dy):
     """Fill rule for an edge of a counter-clockwise triangle in window space (y up), as
     llvmpipe applies it: going counter-clockwise, a left edge runs downwards (dy < 0)

@@ -69,8 +69,10 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
     n_bands, band_rows = band_layout(height)
     q = fragment_queue(varyings.shape[1], BATCH + width)
     at_x, at_y, weights, duvs, frag, out = q
-    queued = 0
-    shaded = 0
+    # np.int64(0), not 0: numba types a bare 0 as the literal 0 and would compile the
+    # kernels the count goes to once more for that type
+    queued = np.int64(0)
+    shaded = np.int64(0)
     for band in range(first_band, n_bands, band_step):
         y_lo, y_end = band_rows_of(band, band_rows, height)
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
@@ -90,7 +92,7 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
                     shade_batch(frag, duvs, queued, u, tex, out)
                     write_colours(out, at_y, at_x, queued, rgba)
                     shaded += queued
-                    queued = 0
+                    queued = np.int64(0)
     shade_batch(frag, duvs, queued, u, tex, out)
     write_colours(out, at_y, at_x, queued, rgba)
     return shaded + queued

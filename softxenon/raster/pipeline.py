@@ -25,7 +25,7 @@ from softxenon.raster import program as programs
 from softxenon.raster.bands import BANDS, Bins, bands_to_image, bands_to_rgba, bin_triangles
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.framebuffer import Framebuffer, rgba8
-from softxenon.raster.setup import CULL_NONE, Triangles, setup_triangles
+from softxenon.raster.setup import CULL_NONE, Triangles, setup_triangles, triangle_buffers
 
 
 @dataclass
@@ -157,6 +157,21 @@ class Pipeline:
         else:
             np.copyto(out, self.framebuffer.rgba)
         return out.view(np.uint8).reshape(fb.height, fb.width, 4)  # little-endian: r, g, b, a
+
+    def compile(self, program, uniforms, texture):
+        """Compile a shader program's kernels for textures with ``texture``'s filter, or load
+        them from numba's disk cache, without drawing: its vertex loop and shading pass run
+        on no vertices and no triangles, with arguments of the types a draw gives them.  The
+        pipeline's own stages are left alone, so that processes compiling different
+        programs at once do not each compile those too (softxenon.warmup)."""
+        d = self._new_draw(program, np.zeros((0, 8), np.float32), np.zeros(0, np.uint32), uniforms, texture,
+                           CULL_NONE)
+        d.clip, d.varyings = np.zeros((1, 4)), np.zeros((1, program.floats), np.float32)
+        d.linked.run_vertex_shader(d.vertices, uniforms, d.clip, d.varyings)
+        d.triangles = triangle_buffers(1, 1, d.varyings)
+        d.bins = Bins(np.zeros(BANDS + 1, np.int64), np.zeros(1, np.int32), np.zeros(4, np.int64))
+        d.linked.draw_triangles(d.triangles, d.bins, uniforms, texture, self._fb.planes, d.token,
+                                np.zeros(1, np.uint8), (0, 1))
 
     # --- the frame machinery's hooks -------------------------------------------------------
 

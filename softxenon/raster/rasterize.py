@@ -60,19 +60,22 @@ import numpy as np
 from softxenon.raster.bands import band_layout, band_rows_of
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL, is_top_left
 from softxenon.raster.framebuffer import rgba8
-from softxenon.raster.jit import njit, njit_noalias
+from softxenon.raster.jit import njit, njit_noalias, shader_function
 from softxenon.raster.texture import filter_of
 
 SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row_span)
 
-@njit(cache=True, inline="always")
+
+# The small helpers are inlined by LLVM (jit.shader_function), compiled once each, not by
+# numba (inline="always"), which types them again inside every kernel that calls them.
+@shader_function
 def top_left_bias(dx, dy):
     """What the fill rule adds to an edge function: 0 for a bottom or left edge (a centre
     on it is inside), -1 otherwise, so "inside" is E + bias >= 0 for every edge."""
     return 0 if is_top_left(dx, dy) else -1
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def perspective_uv(l, iw, varyings, i):
     """Perspective-correct (u, v) = varyings 0 and 1 of vertices i = (i0, i1, i2) at
     barycentrics l = (l0, l1, l2), the vertices' 1 / w being iw."""
@@ -85,7 +88,7 @@ def perspective_uv(l, iw, varyings, i):
     return u, v
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def edge_functions(win_xy, vid, t, px, py):
     """Triangle t's edge steps and its three edge functions at the centre of pixel
     (px, py): (a0, b0, a1, b1, a2, b2, e0, e1, e2).  Edge k is opposite vertex k and
@@ -105,7 +108,7 @@ def edge_functions(win_xy, vid, t, px, py):
             a0 * (cx - x1) + b0 * (cy - y1), a1 * (cx - x2) + b1 * (cy - y2), a2 * (cx - x0) + b2 * (cy - y0))
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def edge_span(e, step, lo, hi):
     """Narrow [lo, hi) to the columns dx where the edge function e + step * dx can be
     >= 0 (one column of slack each side, so float rounding never cuts a pixel off)."""
@@ -118,7 +121,7 @@ def edge_span(e, step, lo, hi):
     return lo, hi
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def row_span(e0, e1, e2, step0, step1, step2, n):
     """The part [lo, hi) of a row of n pixels where all three edge functions (stepping
     by step_k per pixel) can be >= 0: long rows of big triangles skip the pixels outside.
@@ -209,14 +212,14 @@ class Fragments(NamedTuple):
     out: np.ndarray         # uint32 (room,): the RGBA8 colours shade_batch returns
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def fragment_queue(n_varyings, room):
     return Fragments(np.empty(room, dtype=np.int64), np.empty(room, dtype=np.int64),
                      np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float64),
                      np.empty((n_varyings, room), dtype=np.float32), np.empty(room, dtype=np.uint32))
 
 
-@njit(cache=True, inline="always")
+@shader_function
 def queue_rows(tris, t, py, py1, tag, ids, q, queued):
     """Queue the pixels of triangle t's rows py..py1 whose tag is ``tag`` (they won pass 1),
     until the queue has no room for the next row.  Returns (the next row, queued).  Rows

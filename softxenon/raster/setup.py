@@ -66,7 +66,7 @@ def setup_triangles(tris, n_tris, clip, width, height, cull, out):
     """Set up rows [0, n_tris) of ``tris`` into ``out`` (a Triangles; its ``kept`` is not
     read, and its ``vid`` may be ``tris`` itself: rows only move forward).  Returns kept."""
     vid, bbox, win_xy = out.vid, out.bbox, out.win_xy
-    n_used = 0
+    n_used = np.int64(0)  # not a literal 0: viewport_transform would be compiled for it too
     for t in range(n_tris):
         for k in range(3):
             n_used = max(n_used, tris[t, k] + 1)
