@@ -97,7 +97,8 @@ def test_cold_start_times_the_first_frame_and_all_programs_ready():
     e = bench.time_cold_start(child)
     assert 0 < e["first_frame_seconds"] < e["all_ready_seconds"] and e["programs"] == ["phong", "unlit", "gouraud"]
     assert "error" in bench.time_cold_start("raise SystemExit('no kernels today')")
-    text = bench.format_table(dict(frames=1, machine=dict(cpus=2, load_before="0.00"), gl={}, cases=[],
+    machine = dict(cpus=2, cpu_model="x", load_before="0.00", kernels=dict(isa="avx2", cpu_name="x86-64-v3"))
+    text = bench.format_table(dict(frames=1, machine=machine, gl={}, cases=[],
                                    extra={"startup_cold": e, "startup_warm": dict(seconds=1.25)}))
     assert "first frame, fresh process, warm kernel cache: 1.25 s" in text
     assert "fresh process, cold kernel cache: first frame " in text and "phong, unlit, gouraud all ready" in text
