@@ -64,7 +64,8 @@ def test_empty_soup():
 
 
 # Few distinct values so that duplicates (and -0.0 / NaN collisions) are common.
-_values = st.sampled_from([0.0, -0.0, 1.0, -1.5, 0.25, float("nan"), float("inf"), 3e38])
+_values = st.sampled_from([0.0, -0.0, 1.0, -1.5, 0.25, float("nan"), float("inf"),
+                          float(np.float32(3e38))])
 
 
 @settings(max_examples=200, deadline=None)
