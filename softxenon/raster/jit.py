@@ -38,6 +38,8 @@ only when it may:
   bits as an integer and back (C's memcpy trick), for the exponent/mantissa split of
   log2 and exp2 (glsl.pow), which libm would otherwise do with a call per value that no
   SIMD loop can hold.
+* ``fma``: a * b + c rounded once, as the C libraries numpy calls compute it (the OBJ
+  loader reproduces OpenBLAS's roundings with it, see softxenon/triangulate.py).
 """
 
 import os
@@ -106,6 +108,16 @@ if JIT_ENABLED:
     bits_float = _bitcast(types.int64, types.float64)  # the float64 whose bits are an int64
     float32_bits = _bitcast(types.float32, types.int32)  # the same for a float32 and an int32
     bits_float32 = _bitcast(types.int32, types.float32)
+
+    @intrinsic
+    def fma(typingctx, a, b, c):
+        """a * b + c with one rounding (LLVM's llvm.fma: the instruction, or libm's fma)."""
+        if not (a == b == c == types.float64):
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.fma(*args)
+        return types.float64(types.float64, types.float64, types.float64), codegen
 else:  # plain Python: the same functions, without numba
     def njit_noalias(fn=None, **options):
         return njit(**options) if fn is None else njit(fn)
@@ -121,3 +133,9 @@ else:  # plain Python: the same functions, without numba
 
     def bits_float32(b):
         return np.float32(struct.unpack("<f", struct.pack("<i", int(b)))[0])
+
+    def fma(a, b, c):
+        from fractions import Fraction  # exact, then rounded once
+        if not all(np.isfinite((a, b, c))):
+            return float(a) * float(b) + float(c)
+        return float(Fraction(float(a)) * Fraction(float(b)) + Fraction(float(c)))
