@@ -4,10 +4,9 @@
 The seed's indexer walks the per-corner vertex list ("soup", 8 floats a corner: x y z,
 u v, nx ny nz) and, for each corner, looks for an identical vertex among those already
 kept; it keeps new ones and emits an index either way.  That is O(n^2) (or O(n log n)
-with the tutorial's ``std::map`` of ``memcmp``-ed structs).  Here the same result comes
-from one sort: every row is viewed as an opaque byte string, ``np.unique`` sorts those,
-and the unique rows are then put back in order of first occurrence, so the output is
-exactly what the seed's loop would produce.
+with the tutorial's ``std::map`` of ``memcmp``-ed structs).  Here the same walk looks the
+vertex up in a hash table of the rows kept so far (compiled, O(n)), so the output is
+exactly the seed loop's: unique rows in order of first occurrence.
 
 Equality is *by bits*, like the ``memcmp`` the seed's reference indexer uses:
 
@@ -15,6 +14,7 @@ Equality is *by bits*, like the ``memcmp`` the seed's reference indexer uses:
 * two NaNs with the same bit pattern are the same vertex, different payloads are not.
 
 This is the only choice for which ``unique[indices]`` reproduces the soup bit for bit.
+The table is also what softxenon/corners.py fills while it builds the loader's rows.
 """
 
 from __future__ import annotations
@@ -23,6 +23,94 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from softxenon.raster.jit import njit
+
+_MASK = (1 << 63) - 1  # hashes are kept in 63 bits: the same numbers compiled or not
+
+
+@njit(cache=True, forceinline=True)
+def _hash(row):
+    """A hash of a row of int32 words (multiply-add per word, then a mix that brings the
+    high bits down to the low ones, which pick the slot)."""
+    h = 0
+    for k in range(row.size):
+        h = (h * 0x100000001B3 + (int(row[k]) & 0xFFFFFFFF)) & _MASK
+    h ^= h >> 29
+    h = (h * 0x3F58476D1CE4E5B9) & _MASK
+    return h ^ (h >> 32)
+
+
+@njit(cache=True)
+def new_table(rows, width):
+    """Room for about ``rows`` unique rows of ``width`` words: (keys (rows, width) int32,
+    slots, a power of two at least twice as many, -1 where empty)."""
+    size = 16
+    while size < 2 * rows:
+        size *= 2
+    return np.empty((max(rows, 1), width), np.int32), np.full(size, -1, np.int32)
+
+
+@njit(cache=True)
+def _place(keys, slots, k):
+    """Put row k of ``keys`` in the first free slot from its hash."""
+    mask = slots.size - 1
+    slot = _hash(keys[k]) & mask
+    while slots[slot] >= 0:
+        slot = (slot + 1) & mask
+    slots[slot] = k
+
+
+@njit(cache=True, forceinline=True)
+def has_room(keys, slots, n):
+    """Whether the table holding n rows takes one more (slots at most half full)."""
+    return n < keys.shape[0] and 2 * (n + 1) <= slots.size
+
+
+@njit(cache=True)
+def grown(keys, slots, n):
+    """The table holding n rows, twice as large (its slots rebuilt)."""
+    bigger, slots = new_table(2 * keys.shape[0], keys.shape[1])
+    bigger[:n] = keys[:n]
+    for k in range(n):
+        _place(bigger, slots, k)
+    return bigger, slots
+
+
+@njit(cache=True, forceinline=True)
+def find_or_add(keys, slots, n, row):
+    """The number of ``row`` among the n rows kept in ``keys``; if it is new it becomes
+    row n (the caller counts it).  The table must have room (:func:`has_room`)."""
+    mask = slots.size - 1
+    slot = _hash(row) & mask
+    while True:
+        k = slots[slot]
+        if k < 0:
+            keys[n] = row
+            slots[slot] = n
+            return n
+        same = True
+        for c in range(row.size):
+            if keys[k, c] != row[c]:
+                same = False
+                break
+        if same:
+            return k
+        slot = (slot + 1) & mask
+
+
+@njit(cache=True)
+def _index_rows(bits):
+    keys, slots = new_table(min(bits.shape[0], 1 << 16), bits.shape[1])
+    indices = np.empty(bits.shape[0], np.uint32)
+    n = 0
+    for r in range(bits.shape[0]):
+        if not has_room(keys, slots, n):
+            keys, slots = grown(keys, slots, n)
+        k = find_or_add(keys, slots, n, bits[r])
+        n += k == n
+        indices[r] = k
+    return keys[:n].copy(), indices
+
 
 def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Deduplicate the rows of ``soup`` (float32, shape (M, K)).
@@ -30,7 +118,7 @@ def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns ``(unique, indices)``: ``unique`` is float32 (N, K) holding each distinct row
     once, in order of first occurrence; ``indices`` is uint32 (M,) with
     ``unique[indices]`` bitwise equal to ``soup``.  Rows compare by their bits (see the
-    module docstring).  O(M log M).
+    module docstring).  O(M).
     """
     soup = np.ascontiguousarray(soup, dtype=np.float32)
     if soup.ndim != 2:
@@ -40,17 +128,8 @@ def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return soup.copy(), np.zeros(0, np.uint32)
     if k == 0:  # every empty row equals every other: one unique (empty) vertex
         return np.zeros((1, 0), np.float32), np.zeros(m, np.uint32)
-    # One opaque k*4-byte "void" item per row: np.unique compares those with memcmp.
-    rows = soup.view(np.dtype((np.void, 4 * k))).ravel()
-    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    # np.unique numbers the rows in sorted (byte) order; renumber them in order of first
-    # appearance so the result matches the seed's sequential loop.
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    unique = soup[first[order]]
-    indices = rank[inverse.ravel()].astype(np.uint32)
-    return unique, indices
+    unique, indices = _index_rows(soup.view(np.int32))
+    return unique.view(np.float32), indices
 
 
 @dataclass

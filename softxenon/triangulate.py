@@ -1,0 +1,173 @@
+"""Polygons to triangles, compiled (used by the OBJ loader).
+
+A polygon with a corner turning against its Newell normal is concave and is ear-clipped
+in its plane (a 2-D basis with u x w = normal, so the winding survives the projection);
+all others, and all triangles, are fanned from their first corner.  Either way each
+triangle has the polygon's winding, and a concave polygon never covers its notch.
+
+The arithmetic is the numpy code's this replaced, rounding for rounding, so that every
+ear is cut where it was: the convexity test sums as ``np.einsum`` does, and the
+projection uses fused multiply-adds where ``np.linalg.norm`` and ``points @ u`` called
+OpenBLAS (ddot and dgemv, whose kernels fuse them).  Near-collinear corners in a tilted
+plane decide differently otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from softxenon.normals import cross, newell_normal
+from softxenon.raster.jit import fma, njit
+
+
+@njit(cache=True, forceinline=True)
+def _length(x, y, z):
+    """sqrt((x*x + y*y) + z*z): np.linalg.norm along an axis (np.add.reduce)."""
+    return math.sqrt((x * x + y * y) + z * z)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def is_concave(positions, corner_v, start, count, nx, ny, nz):
+    """Whether the polygon has a corner that turns against the normal (nx, ny, nz) by
+    more than a relative tolerance (collinear corners, turn ~ 0, are not a notch)."""
+    n_length = _length(nx, ny, nz)
+    for k in range(count):
+        p = corner_v[start + k]
+        q = corner_v[start + (k - 1 if k > 0 else count - 1)]  # previous corner
+        r = corner_v[start + (k + 1 if k + 1 < count else 0)]  # next corner
+        ix, iy, iz = (positions[p, 0] - positions[q, 0], positions[p, 1] - positions[q, 1],
+                      positions[p, 2] - positions[q, 2])
+        ox, oy, oz = (positions[r, 0] - positions[p, 0], positions[r, 1] - positions[p, 1],
+                      positions[r, 2] - positions[p, 2])
+        cx, cy, cz = cross(ix, iy, iz, ox, oy, oz)
+        turn = (cx * nx + cz * nz) + cy * ny
+        scale = (_length(ix, iy, iz) * _length(ox, oy, oz)) * n_length
+        if turn < -1e-9 * scale:
+            return True
+    return False
+
+
+@njit(cache=True, forceinline=True)
+def _blas_length(x, y, z):
+    """np.linalg.norm of one 3-vector: the square root of OpenBLAS's ddot."""
+    return math.sqrt(fma(z, z, fma(y, y, x * x)))
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _project(positions, corner_v, start, count, nx, ny, nz, pts):
+    """The polygon's corners in a 2-D basis (u, w) of its plane, u x w = normal, into
+    pts[:count]: counter-clockwise around the normal stays counter-clockwise."""
+    length = _blas_length(nx, ny, nz)
+    zx, zy, zz = nx / length, ny / length, nz / length
+    hx, hy, hz = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
+    ux, uy, uz = cross(hx, hy, hz, zx, zy, zz)
+    length = _blas_length(ux, uy, uz)
+    ux, uy, uz = ux / length, uy / length, uz / length
+    wx, wy, wz = cross(zx, zy, zz, ux, uy, uz)
+    for k in range(count):
+        p = corner_v[start + k]
+        x, y, z = positions[p, 0], positions[p, 1], positions[p, 2]
+        pts[k, 0] = fma(z, uz, fma(x, ux, y * uy))  # dgemv's order
+        pts[k, 1] = fma(z, wz, fma(x, wx, y * wy))
+
+
+@njit(cache=True, forceinline=True)
+def _turn(pts, a, b, c):
+    """The 2-D cross product (b - a) x (c - a): > 0 where a, b, c turn left."""
+    return ((pts[b, 0] - pts[a, 0]) * (pts[c, 1] - pts[a, 1])
+            - (pts[b, 1] - pts[a, 1]) * (pts[c, 0] - pts[a, 0]))
+
+
+@njit(cache=True, forceinline=True)
+def _same_point(pts, p, q):
+    return pts[p, 0] == pts[q, 0] and pts[p, 1] == pts[q, 1]
+
+
+@njit(cache=True, forceinline=True)
+def _inside(pts, a, b, c, q):
+    """Whether q lies in the triangle a, b, c or on its edges (and is not a copy of a corner)."""
+    if _same_point(pts, q, a) or _same_point(pts, q, b) or _same_point(pts, q, c):
+        return False
+    return _turn(pts, a, b, q) >= 0 and _turn(pts, b, c, q) >= 0 and _turn(pts, c, a, q) >= 0
+
+
+@njit(cache=True, forceinline=True)
+def _emit(triangles, tri_face, t, face, start, a, b, c):
+    triangles[t, 0], triangles[t, 1], triangles[t, 2] = start + a, start + b, start + c
+    tri_face[t] = face
+    return t + 1
+
+
+@njit(cache=True, forceinline=True)
+def _ear_clip(pts, count, remaining, triangles, tri_face, t, face, start):
+    """Ear-clip the simple polygon pts[:count], counter-clockwise, into triangles[t:]
+    (corner numbers start + local corner), counter-clockwise too.  Returns the next t.
+    The first ear found going round from the first corner is cut, then the search starts
+    over; with no ear left (self-intersecting or degenerate) the rest is fanned."""
+    for k in range(count):
+        remaining[k] = k
+    m = count
+    while m > 3:
+        cut = False
+        for k in range(m):
+            a = remaining[k - 1 if k > 0 else m - 1]
+            b = remaining[k]
+            c = remaining[k + 1 if k + 1 < m else 0]
+            if _turn(pts, a, b, c) <= 0:
+                continue  # reflex or degenerate corner: not an ear
+            covers = False
+            for r in range(m):
+                q = remaining[r]
+                if q != a and q != b and q != c and _inside(pts, a, b, c, q):
+                    covers = True  # another corner inside: cutting here would cover it
+                    break
+            if covers:
+                continue
+            t = _emit(triangles, tri_face, t, face, start, a, b, c)
+            for r in range(k, m - 1):
+                remaining[r] = remaining[r + 1]
+            m -= 1
+            cut = True
+            break
+        if not cut:
+            for j in range(1, m - 1):
+                t = _emit(triangles, tri_face, t, face, start, remaining[0], remaining[j],
+                          remaining[j + 1])
+            return t
+    return _emit(triangles, tri_face, t, face, start, remaining[0], remaining[1], remaining[2])
+
+
+@njit(cache=True, error_model="numpy")
+def triangulate(positions, corner_v, counts):
+    """Triangles of every face, in file order: (triangles int32 (T, 3) of corner numbers,
+    the face of each int32 (T,), how many faces were concave).  Face f has corners
+    ``corner_v[start_f : start_f + counts[f]]``; every count >= 3."""
+    total = 0
+    largest = 0
+    for f in range(counts.size):
+        total += counts[f] - 2
+        largest = max(largest, counts[f])
+    triangles = np.empty((total, 3), np.int32)
+    tri_face = np.empty(total, np.int32)
+    pts = np.empty((largest, 2))
+    remaining = np.empty(largest, np.int64)
+    t = 0
+    start = 0
+    concave = 0
+    for f in range(counts.size):
+        n = counts[f]
+        ear = False
+        if n > 3:  # a triangle is never concave
+            nx, ny, nz = newell_normal(positions, corner_v, start, n)
+            ear = is_concave(positions, corner_v, start, n, nx, ny, nz)
+            if ear:
+                concave += 1
+                _project(positions, corner_v, start, n, nx, ny, nz, pts)
+                t = _ear_clip(pts, n, remaining, triangles, tri_face, t, f, start)
+        if not ear:  # fan: triangles (0, j, j + 1) for j = 1 .. n - 2
+            for j in range(1, n - 1):
+                t = _emit(triangles, tri_face, t, f, start, 0, j, j + 1)
+        start += n
+    return triangles, tri_face, concave
