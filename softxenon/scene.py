@@ -87,6 +87,9 @@ class Scene:
     camera: Camera = field(default_factory=Camera)
     light: Light = field(default_factory=Light)
     objects: list = field(default_factory=list)
+    # meshes read while making the scene (scene_from_obj frames the camera with its
+    # model): path -> (file_stamp, Mesh), which prepare() takes instead of reading again
+    loaded: dict = field(default_factory=dict, repr=False, compare=False)
 
     def with_options(self, size=None, shading=None) -> "Scene":
         """A copy with command-line overrides applied (and validated)."""
@@ -282,7 +285,11 @@ def scene_from_obj(path, mesh=None) -> Scene:
     from softxenon.obj import load_obj
 
     path = Path(path).resolve()
-    mesh = mesh if mesh is not None else load_obj(path)
+    loaded = {}
+    if mesh is None:
+        stamp = file_stamp(path)  # before reading: a change while it is read shows later
+        mesh = load_obj(path)
+        loaded[path] = (stamp, mesh)
     p = mesh.vertices[:, :3].astype(np.float64)
     p = p[np.isfinite(p).all(axis=1)]
     if len(p) == 0:
@@ -302,6 +309,7 @@ def scene_from_obj(path, mesh=None) -> Scene:
                       near=dist / 100.0, far=dist + 3.0 * radius),
         light=Light(position=tuple(light)),
         objects=[SceneObject(name=path.stem, mesh=path)],
+        loaded=loaded,
     )
 
 
@@ -331,16 +339,38 @@ class Draw:
     colour: tuple = (1.0, 1.0, 1.0)
 
 
+def file_stamp(path) -> tuple | None:
+    """(size, modification time in ns) of a file, None if there is none: while it stays
+    the same, a mesh read from the file is taken to be the file's."""
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
 class ResourceCache:
-    """Meshes and textures by path, so a viewer re-preparing a scene reads nothing twice."""
+    """Meshes and textures by path, so a viewer re-preparing a scene reads nothing twice.
+    A mesh is kept while its file keeps its size and modification time (file_stamp);
+    one put in ``meshes`` by hand is kept as it is."""
 
     def __init__(self):
         self.meshes, self.textures = {}, {}
+        self._stamps = {}  # path -> file_stamp when its mesh was read
 
-    def mesh(self, path):
+    def mesh(self, path, loaded: dict | None = None):
+        """The mesh of an OBJ file: cached, else one of ``loaded`` (path -> (stamp, mesh),
+        Scene.loaded) if the file has not changed since, else read now."""
         from softxenon.obj import load_obj
-        if path not in self.meshes:
+        stamp = file_stamp(path)
+        if path in self.meshes and self._stamps.get(path, stamp) == stamp:
+            return self.meshes[path]
+        found = (loaded or {}).get(path)
+        if found is not None and stamp is not None and found[0] == stamp:
+            self.meshes[path] = found[1]
+        else:
             self.meshes[path] = load_obj(path)
+        self._stamps[path] = stamp
         return self.meshes[path]
 
     def texture(self, path):
@@ -363,11 +393,13 @@ def part_arrays(mesh, first: int, count: int):
     memo = mesh.part_cache
     if key not in memo:
         idx = mesh.indices[first:first + count]
-        used = np.unique(idx)
-        if len(used) == len(mesh.vertices):  # the part uses all of them
+        used = np.zeros(len(mesh.vertices), bool)
+        used[idx] = True
+        if used.all():  # the part uses all of them
             memo[key] = (mesh.vertices, idx)
-        else:
-            memo[key] = (mesh.vertices[used], np.searchsorted(used, idx).astype(np.uint32))
+        else:  # renumbered in the mesh's order: the rank of each used vertex
+            rank = np.cumsum(used, dtype=np.int64) - 1
+            memo[key] = (mesh.vertices[used], rank[idx].astype(np.uint32))
     return memo[key]
 
 
@@ -377,7 +409,7 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
     cache = cache or ResourceCache()
     draws = []
     for obj in scene.objects:
-        mesh = cache.mesh(obj.mesh)
+        mesh = cache.mesh(obj.mesh, scene.loaded)
         model = obj.model_matrix()
         for part in mesh.parts:
             if part.count == 0:
@@ -413,7 +445,7 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
             ))
     marker = scene.light.marker
     if marker is not None:
-        mesh = cache.mesh(marker)
+        mesh = cache.mesh(marker, scene.loaded)
         draws.append(Draw(
             name="light", vertices=mesh.vertices, indices=mesh.indices,
             model=transforms.translate(scene.light.position), material=MaterialParams(),

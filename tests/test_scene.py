@@ -163,6 +163,40 @@ def test_each_part_carries_only_the_vertices_it_uses(tmp_path):
     assert prepare(scene_from_obj(tmp_path / "two.obj"), cache)[0].vertices is again.vertices
 
 
+@pytest.fixture
+def counted_loads(monkeypatch):
+    """The paths load_obj reads, in order."""
+    from softxenon import obj
+    reads, load = [], obj.load_obj
+    monkeypatch.setattr(obj, "load_obj", lambda path: reads.append(Path(path)) or load(path))
+    return reads
+
+
+def test_an_obj_is_read_once_for_framing_and_drawing(cube, counted_loads):
+    from softxenon.render import Renderer
+    scene = scene_from_obj(cube).with_options(size=(8, 6))  # frames the camera with it
+    renderer = Renderer()
+    renderer.render(scene)
+    renderer.render(scene)
+    assert counted_loads == [cube.resolve()]
+
+
+def test_a_cached_mesh_is_read_again_when_its_file_changes(cube, counted_loads):
+    import os
+
+    from softxenon.scene import ResourceCache
+    cache = ResourceCache()
+    first = cache.mesh(cube)
+    assert cache.mesh(cube) is first
+    cube.write_text(CUBE.replace("f 5 6 7 8\n", ""))  # other size and time
+    os.utime(cube, ns=(1, 1))
+    assert cache.mesh(cube).stats["faces"] == 1 and len(counted_loads) == 2
+    stale = scene_from_obj(cube)  # what it read is not taken once the file has changed
+    cube.write_text(CUBE)
+    prepare(stale, cache)
+    assert cache.mesh(cube).stats["faces"] == 2 and len(counted_loads) == 4
+
+
 def test_look_at_is_glm_lookat():
     """Hand-worked: eye (0, 0, 5) looking at the origin, y up: the view is a translation by
     -5 along z; from (5, 0, 0) the world's -x axis becomes the view's z axis."""
