@@ -20,16 +20,11 @@ from softxenon.normals import newell_normal, unit, unit_rows
 from softxenon.raster.jit import float32_bits, njit
 
 
-@njit(cache=True, forceinline=True)
-def _put(row, k, x):
-    row[k] = float32_bits(np.float32(x))
-
-
 @njit(cache=True, error_model="numpy")
 def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, corner_vn,
                     triangles, tri_face, face_starts, face_counts, smooth):
-    """(unique rows int32 bits (N, 8 or 11), indices uint32 (3T,), how many corners got a
-    generated normal).  ``colors`` is (P, 3), or (0, 3) when the file has none; ``smooth``
+    """(keys, n, indices, generated): the unique rows are keys[:n], float32 bits (8 or 11
+    columns); indices uint32 (3T,); generated: how many corners got a generated normal.  ``colors`` is (P, 3), or (0, 3) when the file has none; ``smooth``
     the unnormalised smooth normal of each position (it may be (0, 3) when every corner
     has a vn)."""
     width = 11 if colors.shape[0] else 8
@@ -39,7 +34,7 @@ def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, 
     indices = np.empty(3 * triangles.shape[0], np.uint32)
     recent = np.full((positions.shape[0], 3), -1, np.int32)  # per position: vt, vn, vertex
     row = np.empty(width, np.int32)
-    n = 0
+    n = np.int64(0)  # not a literal 0: the indexer's functions would be compiled for it
     generated = 0
     face = -1  # the face whose unit normal is in fx, fy, fz (computed when first needed)
     fx = fy = fz = 0.0
@@ -54,25 +49,25 @@ def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, 
                 indices[3 * t + j] = recent[v, 2]
                 continue
             for axis in range(3):
-                _put(row, axis, positions[v, axis])
-            _put(row, 3, texcoords[vt, 0] if vt >= 0 else 0.0)
-            _put(row, 4, texcoords[vt, 1] if vt >= 0 else 0.0)
+                row[axis] = float32_bits(np.float32(positions[v, axis]))
+            row[3] = float32_bits(np.float32(texcoords[vt, 0] if vt >= 0 else 0.0))
+            row[4] = float32_bits(np.float32(texcoords[vt, 1] if vt >= 0 else 0.0))
             if own:
                 normal, i = (file_unit, vn) if vn >= 0 else (smooth_unit, v)
                 for axis in range(3):
-                    _put(row, 5 + axis, normal[i, axis])
+                    row[5 + axis] = float32_bits(np.float32(normal[i, axis]))
             else:
                 if face != tri_face[t]:
                     face = tri_face[t]
                     nx, ny, nz = newell_normal(positions, corner_v, face_starts[face],
-                                               face_counts[face])
+                                               np.int64(face_counts[face]))
                     fx, fy, fz, _ = unit(nx, ny, nz)
-                _put(row, 5, fx)
-                _put(row, 6, fy)
-                _put(row, 7, fz)
+                row[5] = float32_bits(np.float32(fx))
+                row[6] = float32_bits(np.float32(fy))
+                row[7] = float32_bits(np.float32(fz))
             if width == 11:
                 for axis in range(3):
-                    _put(row, 8 + axis, colors[v, axis])
+                    row[8 + axis] = float32_bits(np.float32(colors[v, axis]))
             if not has_room(keys, slots, n):
                 keys, slots = grown(keys, slots, n)
             k = find_or_add(keys, slots, n, row)
@@ -80,4 +75,4 @@ def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, 
             indices[3 * t + j] = k
             if own:
                 recent[v, 0], recent[v, 1], recent[v, 2] = vt, vn, k
-    return keys[:n].copy(), indices, generated
+    return keys, n, indices, generated

@@ -68,10 +68,12 @@ def has_room(keys, slots, n):
 
 @njit(cache=True)
 def grown(keys, slots, n):
-    """The table holding n rows, twice as large (its slots rebuilt)."""
+    """The table holding n rows, twice as large (its slots rebuilt).  (Copies are loops
+    here and below: numba's slice assignment takes seconds to compile.)"""
     bigger, slots = new_table(2 * keys.shape[0], keys.shape[1])
-    bigger[:n] = keys[:n]
     for k in range(n):
+        for c in range(keys.shape[1]):
+            bigger[k, c] = keys[k, c]
         _place(bigger, slots, k)
     return bigger, slots
 
@@ -85,7 +87,8 @@ def find_or_add(keys, slots, n, row):
     while True:
         k = slots[slot]
         if k < 0:
-            keys[n] = row
+            for c in range(row.size):
+                keys[n, c] = row[c]
             slots[slot] = n
             return n
         same = True
@@ -102,14 +105,14 @@ def find_or_add(keys, slots, n, row):
 def _index_rows(bits):
     keys, slots = new_table(min(bits.shape[0], 1 << 16), bits.shape[1])
     indices = np.empty(bits.shape[0], np.uint32)
-    n = 0
+    n = np.int64(0)  # not a literal 0, for which numba would compile the helpers again
     for r in range(bits.shape[0]):
         if not has_room(keys, slots, n):
             keys, slots = grown(keys, slots, n)
         k = find_or_add(keys, slots, n, bits[r])
         n += k == n
         indices[r] = k
-    return keys[:n].copy(), indices
+    return keys, n, indices
 
 
 def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,8 +131,8 @@ def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return soup.copy(), np.zeros(0, np.uint32)
     if k == 0:  # every empty row equals every other: one unique (empty) vertex
         return np.zeros((1, 0), np.float32), np.zeros(m, np.uint32)
-    unique, indices = _index_rows(soup.view(np.int32))
-    return unique.view(np.float32), indices
+    keys, n, indices = _index_rows(soup.view(np.int32))
+    return keys[:n].view(np.float32).copy(), indices
 
 
 @dataclass

@@ -22,10 +22,11 @@ from softxenon.raster.jit import njit
 
 @njit(cache=True, forceinline=True)
 def _newell_term(positions, corner_v, start, count, k):
-    """Newell's term for the edge from corner k to corner k + 1 (wrapping round):
-    the cross product terms written in the form that cancels a common offset well."""
-    a = corner_v[start + k]
-    b = corner_v[start + k + 1] if k + 1 < count else corner_v[start]
+    """Newell's term for the edge from corner k (a corner number, start <= k < start +
+    count) to the next one, wrapping round: the cross product terms written in the form
+    that cancels a common offset well."""
+    a = corner_v[k]
+    b = corner_v[k + 1] if k + 1 < start + count else corner_v[start]
     p0, p1, p2 = positions[a, 0], positions[a, 1], positions[a, 2]
     q0, q1, q2 = positions[b, 0], positions[b, 1], positions[b, 2]
     return (p1 - q1) * (p2 + q2), (p2 - q2) * (p0 + q0), (p0 - q0) * (p1 + q1)
@@ -33,7 +34,7 @@ def _newell_term(positions, corner_v, start, count, k):
 
 @njit(cache=True)
 def _block_sum(positions, corner_v, start, count, lo, n):
-    """The sum of terms lo .. lo + n - 1 (n <= 128) as numpy's pairwise summation adds
+    """The sum of terms of corners lo .. lo + n - 1 (n <= 128) as numpy's pairwise summation adds
     them: from -0.0 one by one below 8 terms, else in 8 running sums combined as a tree."""
     if n < 8:
         x = y = z = -0.0
@@ -106,9 +107,10 @@ def newell_normal(positions, corner_v, start, count):
     count]]`` in winding order: it points the way a counter-clockwise winding faces and
     is 2 * area long (for a triangle, cross(b - a, c - a)).  ``count`` >= 1.
     The first term plus the pairwise sum of the others: np.add.reduceat's order."""
-    x, y, z = _newell_term(positions, corner_v, start, count, 0)
+    # (no literal numbers in these calls: numba compiles a function once per literal)
+    x, y, z = _newell_term(positions, corner_v, start, count, start)
     if count > 1:
-        sx, sy, sz = _pairwise(positions, corner_v, start, count, 1, count - 1)
+        sx, sy, sz = _pairwise(positions, corner_v, start, count, start + 1, count - 1)
         x, y, z = x + sx, y + sy, z + sz
     return x, y, z
 

@@ -208,26 +208,26 @@ def _python_records(text: str, path):
 
 def _scan(body: memoryview, path):
     """The compiled path: (Records, Geometry, Source), or None where it gives up."""
-    (status, positions, colors, texcoords, normals, v_lines, vt_lines, vn_lines,
-     face_counts, face_lines, corner_v, corner_vt, corner_vn, other, counters, slow,
-     targets) = objscan.scan(np.frombuffer(body, np.uint8))
-    if status != objscan.OK:
+    found = objscan.scan(np.frombuffer(body, np.uint8))
+    if found is None:
         return None
+    targets = found.slow_targets
     if targets.size:  # the numbers outside the fast path, parsed as the Python path does
         try:
-            values = np.fromstring(slow.tobytes(), dtype=np.float64, sep=" ")
+            values = np.fromstring(found.slow_text.tobytes(), dtype=np.float64, sep=" ")
         except ValueError:
             return None
         if values.size != targets.size:
             return None
         kept = targets >= 0  # -1: a w, parsed and dropped
         kinds, flat = np.divmod(targets[kept], objscan.TARGET_SHIFT)
-        for kind, array in ((objscan.POSITIONS, positions), (objscan.COLORS, colors),
-                            (objscan.TEXCOORDS, texcoords), (objscan.NORMALS, normals)):
+        for kind, array in ((objscan.POSITIONS, found.positions), (objscan.COLORS, found.colors),
+                            (objscan.TEXCOORDS, found.texcoords), (objscan.NORMALS, found.normals)):
             array.reshape(-1)[flat[kinds == kind]] = values[kept][kinds == kind]
     r = Records()
-    r.short_faces, r.first_short_face, r.lines_l, r.lines_p, colored = (int(n) for n in counters)
-    for i, start, end, faces in other.tolist():
+    r.short_faces, r.first_short_face = found.short_faces, found.first_short_face
+    r.lines_l, r.lines_p = found.lines_l, found.lines_p
+    for i, start, end, faces in found.other.tolist():
         line = str(body[start:end], "utf-8")
         parts = line_tokens(line)
         if parts and parts[0] in RECORDS:
@@ -235,11 +235,11 @@ def _scan(body: memoryview, path):
         if parts:
             r.other(parts, line, i, faces)
     geometry = Geometry(
-        positions=positions, colors=colors if colored else None, colored=colored,
-        texcoords=texcoords, normals=normals,
-        record_lines={"v": v_lines, "vt": vt_lines, "vn": vn_lines},
-        face_counts=face_counts, face_lines=face_lines,
-        corner_v=corner_v, corner_vt=corner_vt, corner_vn=corner_vn)
+        positions=found.positions, colors=found.colors if found.colored else None,
+        colored=found.colored, texcoords=found.texcoords, normals=found.normals,
+        record_lines={"v": found.v_lines, "vt": found.vt_lines, "vn": found.vn_lines},
+        face_counts=found.face_counts, face_lines=found.face_lines, corner_v=found.corner_v,
+        corner_vt=found.corner_vt, corner_vn=found.corner_vn)
     return r, geometry, Source(path, None)
 
 
@@ -252,10 +252,10 @@ def _mesh(r: Records, g: Geometry, src: Source, base_dir) -> Mesh:
               else np.zeros((0, 3)))  # smooth normals only where a corner has no vn
     starts = np.cumsum(g.face_counts, dtype=np.int64) - g.face_counts
     colors = g.colors if g.colors is not None else np.zeros((0, 3))
-    rows, indices, generated = corner_vertices(
+    keys, n, indices, generated = corner_vertices(
         g.positions, g.texcoords, g.normals, colors, g.corner_v, g.corner_vt, g.corner_vn,
         triangles, tri_face, starts, g.face_counts, smooth)
-    unique = rows.view(np.float32)
+    unique = keys[:n].view(np.float32)
     vertices = np.ascontiguousarray(unique[:, :8])
     vertex_colors = np.ascontiguousarray(unique[:, 8:11]) if g.colors is not None else None
 

@@ -5,8 +5,8 @@ It reads the common forms the way the Python tokenizer in softxenon/objtext.py d
 with '#' ends the record) and resolves face indices (negative ones count back from the
 records before the face; positive ones are checked against the totals at the end).  One
 pass over the bytes: :func:`_fill` writes records until an array is full, then
-:func:`scan` doubles that array and lets it go on from the line it stopped at (growing
-arrays inside the loop itself made it twice as slow).
+:func:`scan` (Python) doubles that array and lets it go on from the line it stopped at
+(growing arrays inside the compiled loop itself made it twice as slow).
 
 It does not guess: anything it does not handle exactly as the Python path would -- a
 continuation backslash, a '#' inside a token, a byte outside ASCII in a record, a token
@@ -21,6 +21,8 @@ parses that buffer with ``np.fromstring``, the parser the Python path uses.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -171,13 +173,6 @@ def _target(kind, count, token, record):
 
 
 @njit(cache=True)
-def _doubled(buffer):
-    grown = np.empty(2 * buffer.size, buffer.dtype)
-    grown[:buffer.size] = buffer
-    return grown
-
-
-@njit(cache=True)
 def _keep_slow(data, spans, slow, count, kind, record, text, targets, at):
     """Copy a record's slow numbers into ``text`` (space-separated) and their targets
     into ``targets``; False (nothing copied) if either lacks the room."""
@@ -189,10 +184,11 @@ def _keep_slow(data, spans, slow, count, kind, record, text, targets, at):
         return False
     for token in range(count):
         if slow & (1 << token):
-            i, j, used = spans[token, 0], spans[token, 1], at[_USED]
-            text[used:used + j - i] = data[i:j]
-            text[used + j - i] = 32
-            at[_USED] += j - i + 1
+            for k in range(spans[token, 0], spans[token, 1]):  # a loop: quicker to compile
+                text[at[_USED]] = data[k]
+                at[_USED] += 1
+            text[at[_USED]] = 32
+            at[_USED] += 1
             targets[at[_NSLOW]] = _target(kind, count, token, record)
             at[_NSLOW] += 1
     return True
@@ -246,17 +242,9 @@ def _corner(data, k, before_v, before_vt, before_vn):
 
 
 @njit(cache=True)
-def _all_below(indices, count, total):
-    for k in range(count):
-        if indices[k] >= total:
-            return False
-    return True
-
-
-@njit(cache=True)
 def _fill(data, at, positions, colors, v_lines, texcoords, vt_lines, normals, vn_lines,
-          face_counts, face_lines, corner_v, corner_vt, corner_vn, other, counters, text,
-          targets, values, spans):
+          face_counts, face_lines, corner_v, corner_vt, corner_vn, other, text, targets,
+          counters, values, spans):
     """Read records from the line at ``at`` on, into the arrays (2-D ones flat).  Returns
     OK at the end of the file, FALLBACK where the Python path must take over, or which
     array is full (``at`` then holds the start of the line to go on from).  ``counters``:
@@ -374,67 +362,81 @@ def _fill(data, at, positions, colors, v_lines, texcoords, vt_lines, normals, vn
     return status
 
 
-@njit(cache=True)
-def scan(data):
-    """Returns (status, positions (P, 3), colors (P, 3) or (0, 3), texcoords (T, 2),
-    normals (N, 3), the line of each v / vt / vn record, per face its corner count and
-    line, per corner v / vt / vn (0-based, -1 absent), the other lines (line, first byte,
-    end byte, faces before it), counts (short faces, the first one's line, l, p, v with
-    colours), and the slow numbers (text, targets))."""
+# the arrays _fill writes, each with the records it holds per entry (flat 2-D ones), by
+# the status that says they are full
+_ARRAYS = {"positions": np.float64, "colors": np.float64, "v_lines": np.int32,
+           "texcoords": np.float64, "vt_lines": np.int32, "normals": np.float64,
+           "vn_lines": np.int32, "face_counts": np.int32, "face_lines": np.int32,
+           "corner_v": np.int32, "corner_vt": np.int32, "corner_vn": np.int32,
+           "other": np.int64, "text": np.uint8, "targets": np.int64}
+_FULL = {_FULL_V: ("positions", "v_lines", "colors"), _FULL_VT: ("texcoords", "vt_lines"),
+         _FULL_VN: ("normals", "vn_lines"), _FULL_FACES: ("face_counts", "face_lines"),
+         _FULL_CORNERS: ("corner_v", "corner_vt", "corner_vn"), _FULL_OTHER: ("other",),
+         _FULL_SLOW: ("text", "targets")}
+
+
+@dataclass
+class Scanned:
+    """The records of a file the scanner read (line numbers are 0-based indices)."""
+
+    positions: np.ndarray  # float64 (P, 3)
+    colors: np.ndarray  # float64 (P, 3), white where a v has none; (0, 3) without colours
+    texcoords: np.ndarray  # float64 (T, 2)
+    normals: np.ndarray  # float64 (N, 3)
+    v_lines: np.ndarray  # int32: the line of each record
+    vt_lines: np.ndarray
+    vn_lines: np.ndarray
+    face_counts: np.ndarray  # int32 (F,)
+    face_lines: np.ndarray  # int32 (F,)
+    corner_v: np.ndarray  # int32 (C,): 0-based, -1 where absent
+    corner_vt: np.ndarray
+    corner_vn: np.ndarray
+    other: np.ndarray  # int64 (L, 4): line, first byte, end byte, faces before it
+    short_faces: int
+    first_short_face: int  # its line
+    lines_l: int
+    lines_p: int
+    colored: int  # v records with a colour
+    slow_text: np.ndarray  # uint8: the numbers for the exact parser, space-separated
+    slow_targets: np.ndarray  # int64: where each goes (TARGET_SHIFT), -1 nowhere
+
+
+def scan(data: np.ndarray) -> Scanned | None:
+    """The records of the bytes ``data`` (uint8), or None where the Python path must
+    read them.  _fill runs until it is done; when an array is full it is doubled here."""
     room = max(64, data.size // 256)  # a first guess of the records of each kind
-    positions = np.empty(3 * room)
-    colors = np.empty(0)  # made at the first v with a colour (white before it)
-    v_lines = np.empty(room, np.int32)
-    texcoords = np.empty(2 * room)
-    vt_lines = np.empty(room, np.int32)
-    normals = np.empty(3 * room)
-    vn_lines = np.empty(room, np.int32)
-    face_counts = np.empty(room, np.int32)
-    face_lines = np.empty(room, np.int32)
-    corner_v = np.empty(3 * room, np.int32)
-    corner_vt = np.empty(3 * room, np.int32)
-    corner_vn = np.empty(3 * room, np.int32)
-    other = np.empty(4 * 64, np.int64)
-    counters = np.zeros(5, np.int64)
-    text = np.empty(256, np.uint8)
-    targets = np.empty(2 * _MAX_NUMBERS, np.int64)
-    values = np.zeros(_MAX_NUMBERS)
-    spans = np.zeros((_MAX_NUMBERS, 2), np.int64)
+    sizes = {"positions": 3 * room, "colors": 0, "texcoords": 2 * room, "normals": 3 * room,
+             "corner_v": 3 * room, "corner_vt": 3 * room, "corner_vn": 3 * room,
+             "other": 4 * 64, "text": 256, "targets": 2 * _MAX_NUMBERS}
+    a = {name: np.empty(sizes.get(name, room), dtype) for name, dtype in _ARRAYS.items()}
     at = np.zeros(10, np.int64)
+    counters = np.zeros(5, np.int64)  # short faces, first one's line, l, p, coloured v
+    values, spans = np.zeros(_MAX_NUMBERS), np.zeros((_MAX_NUMBERS, 2), np.int64)
     while True:
-        status = _fill(data, at, positions, colors, v_lines, texcoords, vt_lines, normals,
-                       vn_lines, face_counts, face_lines, corner_v, corner_vt, corner_vn,
-                       other, counters, text, targets, values, spans)
-        if status == OK or status == FALLBACK:
+        status = _fill(data, at, *a.values(), counters, values, spans)  # _ARRAYS' order
+        if status == OK:
             break
-        if status == _FULL_V:
-            positions, v_lines = _doubled(positions), _doubled(v_lines)
-            if colors.size:
-                colors = _doubled(colors)
-        elif status == _COLORS:
-            colors = np.ones(positions.size)
-        elif status == _FULL_VT:
-            texcoords, vt_lines = _doubled(texcoords), _doubled(vt_lines)
-        elif status == _FULL_VN:
-            normals, vn_lines = _doubled(normals), _doubled(vn_lines)
-        elif status == _FULL_FACES:
-            face_counts, face_lines = _doubled(face_counts), _doubled(face_lines)
-        elif status == _FULL_CORNERS:
-            corner_v, corner_vt = _doubled(corner_v), _doubled(corner_vt)
-            corner_vn = _doubled(corner_vn)
-        elif status == _FULL_OTHER:
-            other = _doubled(other)
-        else:  # _FULL_SLOW
-            text, targets = _doubled(text), _doubled(targets)
-    iv, ivt, ivn, icorner, iface, iother = (at[_IV], at[_IVT], at[_IVN], at[_ICORNER],
-                                            at[_IFACE], at[_IOTHER])
-    # positive indices may name records defined later: check them against the totals
-    if not (_all_below(corner_v, icorner, iv) and _all_below(corner_vt, icorner, ivt)
-            and _all_below(corner_vn, icorner, ivn)):
-        status = FALLBACK
-    return (status, positions[:3 * iv].reshape(iv, 3).copy(),
-            colors[:3 * iv].reshape(-1, 3).copy(), texcoords[:2 * ivt].reshape(ivt, 2).copy(),
-            normals[:3 * ivn].reshape(ivn, 3).copy(), v_lines[:iv], vt_lines[:ivt],
-            vn_lines[:ivn], face_counts[:iface], face_lines[:iface], corner_v[:icorner],
-            corner_vt[:icorner], corner_vn[:icorner], other[:4 * iother].reshape(iother, 4),
-            counters, text[:at[_USED]], targets[:at[_NSLOW]])
+        if status == FALLBACK:
+            return None
+        if status == _COLORS:
+            a["colors"] = np.ones(a["positions"].size)
+            continue
+        for name in _FULL[status]:
+            if a[name].size:
+                a[name] = np.concatenate([a[name], np.empty_like(a[name])])
+    iv, ivt, ivn, ic = at[_IV], at[_IVT], at[_IVN], at[_ICORNER]
+    corners = [a[name][:ic] for name in ("corner_v", "corner_vt", "corner_vn")]
+    # positive indices may name records defined later: checked against the totals now
+    if ic and not all(c.max() < total for c, total in zip(corners, (iv, ivt, ivn))):
+        return None
+    return Scanned(
+        positions=a["positions"][:3 * iv].reshape(iv, 3),
+        colors=a["colors"][:3 * iv].reshape(-1, 3), texcoords=a["texcoords"][:2 * ivt].reshape(ivt, 2),
+        normals=a["normals"][:3 * ivn].reshape(ivn, 3), v_lines=a["v_lines"][:iv],
+        vt_lines=a["vt_lines"][:ivt], vn_lines=a["vn_lines"][:ivn],
+        face_counts=a["face_counts"][:at[_IFACE]], face_lines=a["face_lines"][:at[_IFACE]],
+        corner_v=corners[0], corner_vt=corners[1], corner_vn=corners[2],
+        other=a["other"][:4 * at[_IOTHER]].reshape(-1, 4),
+        short_faces=int(counters[0]), first_short_face=int(counters[1]), lines_l=int(counters[2]),
+        lines_p=int(counters[3]), colored=int(counters[4]),
+        slow_text=a["text"][:at[_USED]], slow_targets=a["targets"][:at[_NSLOW]])

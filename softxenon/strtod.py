@@ -17,23 +17,20 @@ FAST, SLOW, BAD = 0, 1, 2
 
 _MAX_EXACT = 2**53  # the largest integer below which every integer is a double
 _POWERS_OF_TEN = tuple(float(10**k) for k in range(23))  # each one exact
+
+
+def _word(text: str) -> int:
+    """Up to 8 lower-case letters as one integer, a byte each."""
+    return int.from_bytes(text.encode(), "big")
+
+
+_NAN, _INF, _INFINITY = _word("nan"), _word("inf"), _word("infinity")
 _MAX_DIGITS = 18  # digits that fit the int64 mantissa (beyond: SLOW)
 
 
 @njit(cache=True, forceinline=True)
 def _lower(c):
     return c | 32 if 65 <= c <= 90 else c
-
-
-@njit(cache=True)
-def _is_word(data, i, end, word):
-    """data[i:end] spells ``word`` (lower-case ASCII codes), ignoring case."""
-    if end - i != len(word):
-        return False
-    for k in range(len(word)):
-        if _lower(data[i + k]) != word[k]:
-            return False
-    return True
 
 
 @njit(cache=True, forceinline=True)
@@ -49,11 +46,13 @@ def parse_decimal(data, i, end):
         i += 1
     if i < end and (_lower(data[i]) == 110 or _lower(data[i]) == 105):  # n, i
         stop = i
-        while stop < end and 97 <= _lower(data[stop]) <= 122:
+        word = 0
+        while stop < end and 97 <= _lower(data[stop]) <= 122 and stop - i < 8:
+            word = word * 256 + _lower(data[stop])
             stop += 1
-        if (_is_word(data, i, stop, (110, 97, 110)) or _is_word(data, i, stop, (105, 110, 102))
-                or _is_word(data, i, stop, (105, 110, 102, 105, 110, 105, 116, 121))):
-            return 0.0, SLOW, stop  # nan, inf, infinity
+        if ((stop == end or not 97 <= _lower(data[stop]) <= 122)
+                and (word == _NAN or word == _INF or word == _INFINITY)):
+            return 0.0, SLOW, stop
         return 0.0, BAD, first
     # the digits, written out here: through a helper returning (i, mantissa) this loop
     # took twice as long.  More than _MAX_DIGITS of them overflow the mantissa: SLOW below.

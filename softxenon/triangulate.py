@@ -94,8 +94,8 @@ def _inside(pts, a, b, c, q):
 
 
 @njit(cache=True, forceinline=True)
-def _emit(triangles, tri_face, t, face, start, a, b, c):
-    triangles[t, 0], triangles[t, 1], triangles[t, 2] = start + a, start + b, start + c
+def _emit(triangles, tri_face, t, face, a, b, c):
+    triangles[t, 0], triangles[t, 1], triangles[t, 2] = a, b, c
     tri_face[t] = face
     return t + 1
 
@@ -125,7 +125,7 @@ def _ear_clip(pts, count, remaining, triangles, tri_face, t, face, start):
                     break
             if covers:
                 continue
-            t = _emit(triangles, tri_face, t, face, start, a, b, c)
+            t = _emit(triangles, tri_face, t, face, start + a, start + b, start + c)
             for r in range(k, m - 1):
                 remaining[r] = remaining[r + 1]
             m -= 1
@@ -133,10 +133,11 @@ def _ear_clip(pts, count, remaining, triangles, tri_face, t, face, start):
             break
         if not cut:
             for j in range(1, m - 1):
-                t = _emit(triangles, tri_face, t, face, start, remaining[0], remaining[j],
-                          remaining[j + 1])
+                t = _emit(triangles, tri_face, t, face, start + remaining[0],
+                          start + remaining[j], start + remaining[j + 1])
             return t
-    return _emit(triangles, tri_face, t, face, start, remaining[0], remaining[1], remaining[2])
+    return _emit(triangles, tri_face, t, face, start + remaining[0], start + remaining[1],
+                 start + remaining[2])
 
 
 @njit(cache=True, error_model="numpy")
@@ -153,11 +154,13 @@ def triangulate(positions, corner_v, counts):
     tri_face = np.empty(total, np.int32)
     pts = np.empty((largest, 2))
     remaining = np.empty(largest, np.int64)
-    t = 0
-    start = 0
+    # np.int64 where a plain 0 would be a literal: numba compiles a helper again for each
+    # literal value it is given
+    t = np.int64(0)
+    start = np.int64(0)
     concave = 0
     for f in range(counts.size):
-        n = counts[f]
+        n = np.int64(counts[f])
         ear = False
         if n > 3:  # a triangle is never concave
             nx, ny, nz = newell_normal(positions, corner_v, start, n)
@@ -168,6 +171,6 @@ def triangulate(positions, corner_v, counts):
                 t = _ear_clip(pts, n, remaining, triangles, tri_face, t, f, start)
         if not ear:  # fan: triangles (0, j, j + 1) for j = 1 .. n - 2
             for j in range(1, n - 1):
-                t = _emit(triangles, tri_face, t, f, start, 0, j, j + 1)
+                t = _emit(triangles, tri_face, t, f, start, start + j, start + j + 1)
         start += n
     return triangles, tri_face, concave
