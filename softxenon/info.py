@@ -16,11 +16,15 @@ def configure(parser) -> None:
     parser.add_argument("model", help="the Wavefront OBJ file to describe")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object instead of text (warnings included)")
+    parser.add_argument("--quiet", "-q", action="store_true",
+                        help="no progress line while a big file loads")
 
 
 def run(args) -> int:
+    from softxenon import progress
     from softxenon.obj import load_obj
 
+    progress.show_on_terminal(not args.quiet)  # on a terminal, for loads over a second
     mesh = load_obj(args.model)
     report = dict(mesh.stats)
     report["parts"] = [

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from softxenon import objscan
+from softxenon import objscan, progress
 from softxenon.corners import corner_vertices
 from softxenon.errors import ObjError
 from softxenon.normals import smooth_normals
@@ -153,9 +153,12 @@ def _is_utf8(body: memoryview) -> bool:
 
 @np.errstate(invalid="ignore", over="ignore", divide="ignore")
 def load_obj(path) -> Mesh:
-    """Load a Wavefront OBJ file (and the MTL files it names).  Raises ObjError."""
+    """Load a Wavefront OBJ file (and the MTL files it names).  Raises ObjError.
+    A load that takes long shows its progress (softxenon.progress)."""
     path = pathlib.Path(path)
-    return _mesh(*_records_of_bytes(_read_bytes(path), path), path.parent)
+    with progress.task(f"loading {path.name}") as tell:
+        found = _records_of_bytes(_read_bytes(path), path, lambda f: tell(0.7 * f))
+        return _mesh(*found, path.parent, tell)
 
 
 # Non-finite and huge coordinates are loaded and reported (Mesh.warnings); numpy's own
@@ -169,8 +172,9 @@ def parse_obj(text: str, path="<string>", base_dir=None) -> Mesh:
     return _mesh(*_records_of_text(text, path), base_dir)
 
 
-def _records_of_bytes(data: bytes, path):
-    """(Records, Geometry, Source) of a file's bytes, decoded as _decode says."""
+def _records_of_bytes(data: bytes, path, tell=None):
+    """(Records, Geometry, Source) of a file's bytes, decoded as _decode says;
+    ``tell(fraction)`` hears how far the scanner got."""
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         return _records_of_text(_decode(data, path), path)
     body = memoryview(data)[3:] if data.startswith(_UTF8_BOM) else memoryview(data)
@@ -178,7 +182,7 @@ def _records_of_bytes(data: bytes, path):
         _decode(data, path)  # raises ObjError naming the line
     if body[:3] == _UTF8_BOM:
         body = body[3:]  # a second BOM: the text's own, which parse_obj drops
-    return _records_of_utf8(body, path)
+    return _records_of_utf8(body, path, tell)
 
 
 def _records_of_text(text: str, path):
@@ -191,10 +195,10 @@ def _records_of_text(text: str, path):
     return _records_of_utf8(memoryview(body), path)
 
 
-def _records_of_utf8(body: memoryview, path):
+def _records_of_utf8(body: memoryview, path, tell=None):
     """Compiled if the scanner takes the UTF-8 text, else the Python path."""
     if JIT_ENABLED:  # without numba the Python path is the faster one
-        found = _scan(body, path)
+        found = _scan(body, path, tell)
         if found is not None:
             return found
     return _python_records(str(body, "utf-8"), path)
@@ -206,9 +210,9 @@ def _python_records(text: str, path):
     return (*read_records(lines, src), src)
 
 
-def _scan(body: memoryview, path):
+def _scan(body: memoryview, path, tell=None):
     """The compiled path: (Records, Geometry, Source), or None where it gives up."""
-    found = objscan.scan(np.frombuffer(body, np.uint8))
+    found = objscan.scan(np.frombuffer(body, np.uint8), tell)
     if found is None:
         return None
     targets = found.slow_targets
@@ -243,15 +247,19 @@ def _scan(body: memoryview, path):
     return r, geometry, Source(path, None)
 
 
-def _mesh(r: Records, g: Geometry, src: Source, base_dir) -> Mesh:
-    """The mesh of the records: triangles, vertices, parts, materials and statistics."""
+def _mesh(r: Records, g: Geometry, src: Source, base_dir, tell=None) -> Mesh:
+    """The mesh of the records: triangles, vertices, parts, materials and statistics.
+    ``tell(fraction)`` hears that it is 70 % and 80 % of the way through a load."""
     base_dir = pathlib.Path(base_dir)
     warnings: list[str] = []
+    tell = tell or (lambda fraction: None)
+    tell(0.7)
     triangles, tri_face, concave = triangulate(g.positions, g.corner_v, g.face_counts)
     smooth = (smooth_normals(g.positions, g.corner_v, triangles) if np.any(g.corner_vn < 0)
               else np.zeros((0, 3)))  # smooth normals only where a corner has no vn
     starts = np.cumsum(g.face_counts, dtype=np.int64) - g.face_counts
     colors = g.colors if g.colors is not None else np.zeros((0, 3))
+    tell(0.8)
     keys, n, indices, generated = corner_vertices(
         g.positions, g.texcoords, g.normals, colors, g.corner_v, g.corner_vt, g.corner_vn,
         triangles, tri_face, starts, g.face_counts, smooth)

@@ -30,9 +30,10 @@ from softxenon.raster.jit import njit
 from softxenon.strtod import BAD, SLOW, parse_decimal
 
 OK, FALLBACK = 0, 1
-# why _fill stopped before the end: which arrays need more room
-_FULL_V, _FULL_VT, _FULL_VN, _FULL_FACES, _FULL_CORNERS, _FULL_OTHER, _FULL_SLOW, _COLORS = \
-    range(2, 10)
+# why _fill stopped before the end: which arrays need more room, or a pause to report
+_FULL_V, _FULL_VT, _FULL_VN, _FULL_FACES, _FULL_CORNERS, _FULL_OTHER, _FULL_SLOW, _COLORS, \
+    _PAUSE = range(2, 11)
+_PAUSE_EVERY = 16 * 2**20  # bytes between two reports of progress
 # the scan's position, kept in an int64 array between _fill calls
 _START, _LINE, _IV, _IVT, _IVN, _IFACE, _ICORNER, _IOTHER, _USED, _NSLOW = range(10)
 
@@ -244,16 +245,20 @@ def _corner(data, k, before_v, before_vt, before_vn):
 @njit(cache=True)
 def _fill(data, at, positions, colors, v_lines, texcoords, vt_lines, normals, vn_lines,
           face_counts, face_lines, corner_v, corner_vt, corner_vn, other, text, targets,
-          counters, values, spans):
+          counters, values, spans, pause_at):
     """Read records from the line at ``at`` on, into the arrays (2-D ones flat).  Returns
-    OK at the end of the file, FALLBACK where the Python path must take over, or which
-    array is full (``at`` then holds the start of the line to go on from).  ``counters``:
-    short faces, the first one's line, l, p, v with colours."""
+    OK at the end of the file, FALLBACK where the Python path must take over, which array
+    is full, or _PAUSE at the first line from byte ``pause_at`` on (``at`` then holds the
+    start of the line to go on from).  ``counters``: short faces, the first one's line,
+    l, p, v with colours."""
     start, line = at[_START], at[_LINE]
     iv, ivt, ivn, iface, icorner, iother = (at[_IV], at[_IVT], at[_IVN], at[_IFACE],
                                             at[_ICORNER], at[_IOTHER])
     status = OK
     while True:
+        if start >= pause_at:
+            status = _PAUSE
+            break
         i = _skip_blanks(data, start)
         j = _token_end(data, i)
         kind = _keyword(data, i, j) if j > i else _BLANK
@@ -401,9 +406,10 @@ class Scanned:
     slow_targets: np.ndarray  # int64: where each goes (TARGET_SHIFT), -1 nowhere
 
 
-def scan(data: np.ndarray) -> Scanned | None:
+def scan(data: np.ndarray, tell=None) -> Scanned | None:
     """The records of the bytes ``data`` (uint8), or None where the Python path must
-    read them.  _fill runs until it is done; when an array is full it is doubled here."""
+    read them.  _fill runs until it is done; when an array is full it is doubled here.
+    ``tell(fraction)``, if given, hears how far it got every _PAUSE_EVERY bytes."""
     room = max(64, data.size // 256)  # a first guess of the records of each kind
     sizes = {"positions": 3 * room, "colors": 0, "texcoords": 2 * room, "normals": 3 * room,
              "corner_v": 3 * room, "corner_vt": 3 * room, "corner_vn": 3 * room,
@@ -413,11 +419,16 @@ def scan(data: np.ndarray) -> Scanned | None:
     counters = np.zeros(5, np.int64)  # short faces, first one's line, l, p, coloured v
     values, spans = np.zeros(_MAX_NUMBERS), np.zeros((_MAX_NUMBERS, 2), np.int64)
     while True:
-        status = _fill(data, at, *a.values(), counters, values, spans)  # _ARRAYS' order
+        pause_at = at[_START] + _PAUSE_EVERY if tell is not None else data.size + 1
+        status = _fill(data, at, *a.values(), counters, values, spans,  # _ARRAYS' order
+                       pause_at)
         if status == OK:
             break
         if status == FALLBACK:
             return None
+        if status == _PAUSE:
+            tell(at[_START] / data.size)
+            continue
         if status == _COLORS:
             a["colors"] = np.ones(a["positions"].size)
             continue

@@ -42,8 +42,10 @@ def configure(parser):
 
 
 def run(args) -> int:
+    from softxenon import progress
     from softxenon.commands import scene_from_args
 
+    progress.show_on_terminal(not args.quiet)  # long loads say how far they got
     scene = scene_from_args(args)
     start = time.perf_counter()
     paths = write_stages(scene, args.output)

@@ -58,7 +58,7 @@ def _outcome(load):
 
 def python_path(function, *args):
     """``function(*args)`` with the loader skipping the scanner (as when it gives up)."""
-    with mock.patch.object(obj_module, "_scan", lambda body, path: None):
+    with mock.patch.object(obj_module, "_scan", lambda body, path, tell=None: None):
         return function(*args)
 
 
