@@ -14,7 +14,8 @@ Equality is *by bits*, like the ``memcmp`` the seed's reference indexer uses:
 * two NaNs with the same bit pattern are the same vertex, different payloads are not.
 
 This is the only choice for which ``unique[indices]`` reproduces the soup bit for bit.
-The table is also what softxenon/corners.py fills while it builds the loader's rows.
+The table is also what softxenon/corners.py fills while it builds the loader's rows;
+its arrays are made and grown in Python, the loops that fill them are compiled.
 """
 
 from __future__ import annotations
@@ -40,24 +41,33 @@ def _hash(row):
     return h ^ (h >> 32)
 
 
-@njit(cache=True)
-def new_table(rows, width):
+def new_table(rows: int, width: int):
     """Room for about ``rows`` unique rows of ``width`` words: (keys (rows, width) int32,
-    slots, a power of two at least twice as many, -1 where empty)."""
+    slots, a power of two at least twice as many, -1 where empty).  Made here by numpy,
+    which asks for huge pages (numba's arrays take many more page faults)."""
     size = 16
     while size < 2 * rows:
         size *= 2
     return np.empty((max(rows, 1), width), np.int32), np.full(size, -1, np.int32)
 
 
+def grown(keys: np.ndarray, slots: np.ndarray, n: int):
+    """The table holding n rows, twice as large (its slots rebuilt)."""
+    bigger, slots = new_table(2 * keys.shape[0], keys.shape[1])
+    bigger[:n] = keys[:n]
+    _rebuild(bigger, slots, n)
+    return bigger, slots
+
+
 @njit(cache=True)
-def _place(keys, slots, k):
-    """Put row k of ``keys`` in the first free slot from its hash."""
+def _rebuild(keys, slots, n):
+    """Put rows 0 .. n - 1 of ``keys`` into the empty ``slots``."""
     mask = slots.size - 1
-    slot = _hash(keys[k]) & mask
-    while slots[slot] >= 0:
-        slot = (slot + 1) & mask
-    slots[slot] = k
+    for k in range(n):
+        slot = _hash(keys[k]) & mask
+        while slots[slot] >= 0:
+            slot = (slot + 1) & mask
+        slots[slot] = k
 
 
 @njit(cache=True, forceinline=True)
@@ -66,22 +76,11 @@ def has_room(keys, slots, n):
     return n < keys.shape[0] and 2 * (n + 1) <= slots.size
 
 
-@njit(cache=True)
-def grown(keys, slots, n):
-    """The table holding n rows, twice as large (its slots rebuilt).  (Copies are loops
-    here and below: numba's slice assignment takes seconds to compile.)"""
-    bigger, slots = new_table(2 * keys.shape[0], keys.shape[1])
-    for k in range(n):
-        for c in range(keys.shape[1]):
-            bigger[k, c] = keys[k, c]
-        _place(bigger, slots, k)
-    return bigger, slots
-
-
 @njit(cache=True, forceinline=True)
 def find_or_add(keys, slots, n, row):
     """The number of ``row`` among the n rows kept in ``keys``; if it is new it becomes
-    row n (the caller counts it).  The table must have room (:func:`has_room`)."""
+    row n (the caller counts it).  The table must have room (:func:`has_room`).  (The
+    copies are loops: numba's slice assignment takes seconds to compile.)"""
     mask = slots.size - 1
     slot = _hash(row) & mask
     while True:
@@ -102,17 +101,14 @@ def find_or_add(keys, slots, n, row):
 
 
 @njit(cache=True)
-def _index_rows(bits):
-    keys, slots = new_table(min(bits.shape[0], 1 << 16), bits.shape[1])
-    indices = np.empty(bits.shape[0], np.uint32)
-    n = np.int64(0)  # not a literal 0, for which numba would compile the helpers again
-    for r in range(bits.shape[0]):
-        if not has_room(keys, slots, n):
-            keys, slots = grown(keys, slots, n)
+def _index_rows(bits, keys, slots, indices, r, n):
+    """Index rows r .. of ``bits`` until the table is full: returns (next row, n)."""
+    while r < bits.shape[0] and has_room(keys, slots, n):
         k = find_or_add(keys, slots, n, bits[r])
         n += k == n
         indices[r] = k
-    return keys, n, indices
+        r += 1
+    return r, n
 
 
 def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -131,7 +127,14 @@ def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return soup.copy(), np.zeros(0, np.uint32)
     if k == 0:  # every empty row equals every other: one unique (empty) vertex
         return np.zeros((1, 0), np.float32), np.zeros(m, np.uint32)
-    keys, n, indices = _index_rows(soup.view(np.int32))
+    bits = soup.view(np.int32)
+    keys, slots = new_table(min(m, 1 << 16), k)
+    indices = np.empty(m, np.uint32)
+    r = n = 0
+    while r < m:
+        if r:  # it stopped because the table is full
+            keys, slots = grown(keys, slots, n)
+        r, n = _index_rows(bits, keys, slots, indices, r, n)
     return keys[:n].view(np.float32).copy(), indices
 
 

@@ -4,7 +4,7 @@
   polygons; its length is twice the polygon's area, so it doubles as the area weight.
 * :func:`smooth_normals`: area-weighted vertex normals per position index, the sum of the
   (unnormalised) cross products of every triangle that uses the position.
-* :func:`unit`: a vector made unit length, with zero-length ones reported instead of
+* :func:`unit`: a vector made unit length, with a zero-length one reported instead of
   divided by 0.
 
 Each rounds exactly as the numpy code it replaced did (``np.add.reduceat``, ``np.cross``,
@@ -101,7 +101,7 @@ def _pairwise(positions, corner_v, start, count, lo, n):
     return sums[0, 0], sums[0, 1], sums[0, 2]
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline='always')
 def newell_normal(positions, corner_v, start, count):
     """Newell's normal of the polygon with corners ``positions[corner_v[start:start +
     count]]`` in winding order: it points the way a counter-clockwise winding faces and
@@ -110,7 +110,13 @@ def newell_normal(positions, corner_v, start, count):
     # (no literal numbers in these calls: numba compiles a function once per literal)
     x, y, z = _newell_term(positions, corner_v, start, count, start)
     if count > 1:
-        sx, sy, sz = _pairwise(positions, corner_v, start, count, start + 1, count - 1)
+        if count <= 8:  # the usual polygon: the others one by one from -0.0, written out
+            sx = sy = sz = -0.0
+            for k in range(start + 1, start + count):
+                tx, ty, tz = _newell_term(positions, corner_v, start, count, k)
+                sx, sy, sz = sx + tx, sy + ty, sz + tz
+        else:
+            sx, sy, sz = _pairwise(positions, corner_v, start, count, start + 1, count - 1)
         x, y, z = x + sx, y + sy, z + sz
     return x, y, z
 
@@ -131,12 +137,17 @@ def unit(x, y, z):
     return x / length, y / length, z / length, False
 
 
-@njit(cache=True)
-def smooth_normals(positions, corner_v, triangles):
+def smooth_normals(positions: np.ndarray, corner_v: np.ndarray, triangles: np.ndarray):
     """Area-weighted vertex normals per position: float64 (P, 3), NOT normalised (zero
     where no non-degenerate triangle touches the position).  ``triangles`` (T, 3) are
     corner numbers (into ``corner_v``), counter-clockwise."""
     out = np.zeros((positions.shape[0], 3))
+    _add_cross_products(positions, corner_v, triangles, out)
+    return out
+
+
+@njit(cache=True)
+def _add_cross_products(positions, corner_v, triangles, out):
     for t in range(triangles.shape[0]):
         a, b, c = corner_v[triangles[t, 0]], corner_v[triangles[t, 1]], corner_v[triangles[t, 2]]
         # the cross product's length is twice the triangle's area: summing it unnormalised
@@ -152,16 +163,3 @@ def smooth_normals(positions, corner_v, triangles):
             out[p, 0] += nx
             out[p, 1] += ny
             out[p, 2] += nz
-    return out
-
-
-@njit(cache=True)
-def unit_rows(vectors):
-    """Every row of ``vectors`` (N, 3) made unit length (:func:`unit`), and which rows
-    were zero."""
-    out = np.empty_like(vectors)
-    zero = np.zeros(vectors.shape[0], np.bool_)
-    for k in range(vectors.shape[0]):
-        out[k, 0], out[k, 1], out[k, 2], zero[k] = unit(vectors[k, 0], vectors[k, 1],
-                                                        vectors[k, 2])
-    return out, zero

@@ -260,10 +260,9 @@ def _mesh(r: Records, g: Geometry, src: Source, base_dir, tell=None) -> Mesh:
     starts = np.cumsum(g.face_counts, dtype=np.int64) - g.face_counts
     colors = g.colors if g.colors is not None else np.zeros((0, 3))
     tell(0.8)
-    keys, n, indices, generated = corner_vertices(
+    unique, indices, generated = corner_vertices(
         g.positions, g.texcoords, g.normals, colors, g.corner_v, g.corner_vt, g.corner_vn,
         triangles, tri_face, starts, g.face_counts, smooth)
-    unique = keys[:n].view(np.float32)
     vertices = np.ascontiguousarray(unique[:, :8])
     vertex_colors = np.ascontiguousarray(unique[:, 8:11]) if g.colors is not None else None
 

@@ -5,7 +5,7 @@ It reads the common forms the way the Python tokenizer in softxenon/objtext.py d
 with '#' ends the record) and resolves face indices (negative ones count back from the
 records before the face; positive ones are checked against the totals at the end).  One
 pass over the bytes: :func:`_fill` writes records until an array is full, then
-:func:`scan` (Python) doubles that array and lets it go on from the line it stopped at
+:func:`scan` (Python) grows that array and lets it go on from the line it stopped at
 (growing arrays inside the compiled loop itself made it twice as slow).
 
 It does not guess: anything it does not handle exactly as the Python path would -- a
@@ -55,7 +55,7 @@ def _is_blank(c):
     return c == 32 or c == 9 or c == 11 or c == 12 or 28 <= c <= 31
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline='always')
 def _line_end(data, i):
     n = data.size
     while i < n and data[i] != 10 and data[i] != 13:
@@ -71,7 +71,9 @@ def _next_line(data, end):
     return end + 1
 
 
-@njit(cache=True, forceinline=True)
+# The small loops below are inlined by numba itself (inline='always'): inlined by LLVM
+# (forceinline), as the other helpers are, they ran at half the speed.
+@njit(cache=True, inline='always')
 def _skip_blanks(data, i):
     while i < data.size and _is_blank(data[i]):
         i += 1
@@ -83,7 +85,7 @@ def _ends_token(c):
     return _is_blank(c) or c == 10 or c == 13
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline='always')
 def _token_end(data, i):
     while i < data.size and not _ends_token(data[i]):
         i += 1
@@ -98,12 +100,10 @@ def _in_record(data, i):
 
 @njit(cache=True, forceinline=True)
 def _keyword(data, i, j):
-    """What the line whose first token is data[i:j] is."""
+    """What the line whose first token is data[i:j] is (a token with bytes outside ASCII
+    is _OTHER too: Python splits at non-ASCII spaces, so it decides what the line is)."""
     if data[i] == 35:  # '#'
         return _COMMENT
-    for k in range(i, j):
-        if data[k] >= 128:
-            return _OTHER  # Python splits at non-ASCII spaces too: let it decide
     a = data[i]
     if j - i == 1:
         if a == 118:
@@ -408,7 +408,7 @@ class Scanned:
 
 def scan(data: np.ndarray, tell=None) -> Scanned | None:
     """The records of the bytes ``data`` (uint8), or None where the Python path must
-    read them.  _fill runs until it is done; when an array is full it is doubled here.
+    read them.  _fill runs until it is done; when an array is full it is grown here.
     ``tell(fraction)``, if given, hears how far it got every _PAUSE_EVERY bytes."""
     room = max(64, data.size // 256)  # a first guess of the records of each kind
     sizes = {"positions": 3 * room, "colors": 0, "texcoords": 2 * room, "normals": 3 * room,
@@ -433,8 +433,10 @@ def scan(data: np.ndarray, tell=None) -> Scanned | None:
             a["colors"] = np.ones(a["positions"].size)
             continue
         for name in _FULL[status]:
-            if a[name].size:
-                a[name] = np.concatenate([a[name], np.empty_like(a[name])])
+            if a[name].size:  # 4 times as large: pages not written yet cost no memory
+                grown = np.empty(4 * a[name].size, a[name].dtype)
+                grown[:a[name].size] = a[name]
+                a[name] = grown
     iv, ivt, ivn, ic = at[_IV], at[_IVT], at[_IVN], at[_ICORNER]
     corners = [a[name][:ic] for name in ("corner_v", "corner_vt", "corner_vn")]
     # positive indices may name records defined later: checked against the totals now

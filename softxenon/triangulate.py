@@ -28,7 +28,7 @@ def _length(x, y, z):
     return math.sqrt((x * x + y * y) + z * z)
 
 
-@njit(cache=True, forceinline=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def is_concave(positions, corner_v, start, count, nx, ny, nz):
     """Whether the polygon has a corner that turns against the normal (nx, ny, nz) by
     more than a relative tolerance (collinear corners, turn ~ 0, are not a notch)."""
@@ -43,9 +43,10 @@ def is_concave(positions, corner_v, start, count, nx, ny, nz):
                       positions[r, 2] - positions[p, 2])
         cx, cy, cz = cross(ix, iy, iz, ox, oy, oz)
         turn = (cx * nx + cz * nz) + cy * ny
-        scale = (_length(ix, iy, iz) * _length(ox, oy, oz)) * n_length
-        if turn < -1e-9 * scale:
-            return True
+        if turn < 0.0:  # the tolerance is below zero: only then is the scale needed
+            scale = (_length(ix, iy, iz) * _length(ox, oy, oz)) * n_length
+            if turn < -1e-9 * scale:
+                return True
     return False
 
 
@@ -140,18 +141,23 @@ def _ear_clip(pts, count, remaining, triangles, tri_face, t, face, start):
                  start + remaining[2])
 
 
-@njit(cache=True, error_model="numpy")
-def triangulate(positions, corner_v, counts):
+def triangulate(positions: np.ndarray, corner_v: np.ndarray, counts: np.ndarray):
     """Triangles of every face, in file order: (triangles int32 (T, 3) of corner numbers,
     the face of each int32 (T,), how many faces were concave).  Face f has corners
-    ``corner_v[start_f : start_f + counts[f]]``; every count >= 3."""
-    total = 0
-    largest = 0
-    for f in range(counts.size):
-        total += counts[f] - 2
-        largest = max(largest, counts[f])
+    ``corner_v[start_f : start_f + counts[f]]``; every count >= 3.  (The arrays are made
+    here, by numpy, which asks for huge pages: fewer page faults than numba's.)"""
+    total = int(np.sum(counts, dtype=np.int64)) - 2 * len(counts)
     triangles = np.empty((total, 3), np.int32)
     tri_face = np.empty(total, np.int32)
+    concave = _triangulate(positions, corner_v, counts, triangles, tri_face)
+    return triangles, tri_face, concave
+
+
+@njit(cache=True, error_model="numpy")
+def _triangulate(positions, corner_v, counts, triangles, tri_face):
+    largest = 0
+    for f in range(counts.size):
+        largest = max(largest, counts[f])
     pts = np.empty((largest, 2))
     remaining = np.empty(largest, np.int64)
     # np.int64 where a plain 0 would be a literal: numba compiles a helper again for each
@@ -173,4 +179,4 @@ def triangulate(positions, corner_v, counts):
             for j in range(1, n - 1):
                 t = _emit(triangles, tri_face, t, f, start, start + j, start + j + 1)
         start += n
-    return triangles, tri_face, concave
+    return concave

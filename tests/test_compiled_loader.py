@@ -26,6 +26,7 @@ from conftest import MODELS, REPO
 from softxenon import obj as obj_module
 from softxenon import objtext
 from softxenon.errors import ObjError
+from softxenon.indexer import index_vertices
 from softxenon.strtod import BAD, FAST, parse_decimal
 from softxenon.triangulate import triangulate
 from test_fuzz_obj import mutated_bytes, mutated_text
@@ -154,6 +155,24 @@ def test_compiled_back_end_gives_the_numpy_back_ends_mesh(path):
 @given(mutated_text("obj"))
 def test_compiled_back_end_agrees_on_fuzzed_text(case):
     _same_as_numpy(case[1])
+
+
+def test_the_vertex_table_grows_past_the_positions():
+    """More vertices than positions (one position, many uvs): the table outgrows its
+    first size, which the positions' count sets."""
+    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\n" + "".join(f"vt {k} 0\n" for k in range(200))
+    text += "".join(f"f 1/{k} 2/{k} 3/{k}\n" for k in range(1, 201))
+    _same_as_numpy(text)
+    assert obj_module.parse_obj(text).stats["unique_vertices"] == 600
+
+
+def test_index_vertices_grows_its_table_as_np_unique_would_number_it():
+    rng = np.random.default_rng(5)
+    soup = rng.integers(0, 300, (150_000, 2)).astype(np.float32)  # ~90k distinct rows
+    unique, indices = index_vertices(soup)
+    expected, expected_indices = numpy_loader.index_vertices(soup)
+    assert len(unique) > 1 << 16
+    assert unique.tobytes() == expected.tobytes() and indices.tobytes() == expected_indices.tobytes()
 
 
 # Concave polygons in tilted planes with collinear corners: where the rounding of the
