@@ -28,6 +28,9 @@ Outside the table (selected by ``--case`` like the rest):
     mean fps it prints when it closes (its first frame, which loads the kernels, is not
     counted).  It needs an X display: ``$DISPLAY``, or else a private Xvfb that the bench
     starts for the measurement and stops afterwards; with neither it says so and skips.
+
+``load``
+    OBJ loading against trimesh (softxenon/loadbench.py).
 """
 
 from __future__ import annotations
@@ -163,7 +166,7 @@ def all_cases(scale: float = 1.0) -> list[Case]:
     return cases
 
 
-EXTRAS = ("startup_warm", "startup_cold", "memory_1m", "viewer")
+EXTRAS = ("startup_warm", "startup_cold", "memory_1m", "viewer", "load")
 
 
 # --- measuring -----------------------------------------------------------------------------
@@ -413,6 +416,9 @@ def format_table(result) -> str:
                        + (f"{e['peak_mb']:.0f} MB" if "peak_mb" in e else f"failed: {e['error']}"))
     if "viewer" in extra:
         out.append(format_viewer(extra["viewer"], result["cases"]))
+    if "load" in extra:
+        from softxenon.loadbench import format_load
+        out.append(format_load(extra["load"]))
     return "\n".join(out)
 
 
@@ -508,6 +514,9 @@ def run(args) -> int:
             result["extra"][e] = mem
         elif e == "viewer":
             result["extra"][e] = time_viewer()
+        elif e == "load":
+            from softxenon.loadbench import measure
+            result["extra"][e] = measure()
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     result["machine"]["load_after"] = f"{load[0]:.2f}"
     if args.json:
