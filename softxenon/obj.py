@@ -23,6 +23,7 @@ from __future__ import annotations
 import codecs
 import pathlib
 import re
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -210,8 +211,16 @@ def _python_records(text: str, path):
     return (*read_records(lines, src), src)
 
 
+_compiling_said = False
+
+
 def _scan(body: memoryview, path, tell=None):
     """The compiled path: (Records, Geometry, Source), or None where it gives up."""
+    global _compiling_said
+    if not _compiling_said and not objscan.on_disk():  # say so instead of looking hung
+        print("softxenon: compiling the OBJ loader (first run only; 10-20 s)...",
+              file=sys.stderr, flush=True)
+    _compiling_said = True
     found = objscan.scan(np.frombuffer(body, np.uint8), tell)
     if found is None:
         return None

@@ -23,6 +23,7 @@ parses that buffer with ``np.fromstring``, the parser the Python path uses.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -404,6 +405,13 @@ class Scanned:
     colored: int  # v records with a colour
     slow_text: np.ndarray  # uint8: the numbers for the exact parser, space-separated
     slow_targets: np.ndarray  # int64: where each goes (TARGET_SHIFT), -1 nowhere
+
+
+def on_disk() -> bool:
+    """Whether numba has the scanner's machine code cached on disk (else the first scan
+    compiles the loader's kernels: seconds)."""
+    where = Path(getattr(_fill._cache, "_cache_path", None) or Path(__file__).parent / "__pycache__")
+    return any(where.glob(f"{Path(__file__).stem}._fill-*.nbi"))
 
 
 def scan(data: np.ndarray, tell=None) -> Scanned | None:

@@ -68,3 +68,17 @@ def test_nothing_is_shown_off_a_terminal_with_q_or_for_quick_loads(monkeypatch):
 def test_info_takes_q(capsys):
     assert main(["info", "-q", str(SPOT)]) == 0
     assert "spot_quadrangulated.obj" in capsys.readouterr().out
+
+
+def test_a_first_compile_of_the_loader_is_announced_once(monkeypatch, capsys):
+    from softxenon import obj
+    monkeypatch.setattr(objscan, "on_disk", lambda: False)
+    monkeypatch.setattr(obj, "_compiling_said", False)
+    load_obj(SPOT)
+    load_obj(SPOT)
+    assert capsys.readouterr().err.count("compiling the OBJ loader (first run only") == 1
+
+
+def test_the_scanner_knows_its_disk_cache():
+    load_obj(SPOT)  # compiled or loaded by now, so cached on disk (cache=True)
+    assert objscan.on_disk()
