@@ -79,12 +79,13 @@ class Mesh:
 
 
 # Bigger OBJ/MTL files are refused, not read (docs/robustness.md: a 105 MB OBJ peaks at
-# about 3.5 times its size, a file the Python path reads at about 20 times).
+# about 4 times its size, a file the Python path reads at about 20 times).
 MAX_FILE_BYTES = 256 * 2**20
 
 
-def _read_bytes(path: pathlib.Path) -> bytes:
-    """The file's bytes.  ObjError if it is too large or cannot be read."""
+def _read_bytes(path: pathlib.Path) -> np.ndarray:
+    """The file's bytes as a uint8 array (numpy's memory: huge pages, so a 105 MB file
+    takes 25k fewer page faults than as bytes).  ObjError if too large or unreadable."""
     try:
         size = path.stat().st_size
     except OSError:
@@ -93,7 +94,8 @@ def _read_bytes(path: pathlib.Path) -> bytes:
         raise ObjError(path, None, f"file is too large ({size / 2**20:.0f} MiB; the limit is "
                                    f"{MAX_FILE_BYTES / 2**20:.0f} MiB, softxenon.obj.MAX_FILE_BYTES)")
     try:
-        return path.read_bytes()
+        with open(path, "rb") as f:
+            return np.fromfile(f, np.uint8)
     except FileNotFoundError:
         raise ObjError(path, None, "no such file") from None
     except IsADirectoryError:
@@ -104,7 +106,7 @@ def _read_bytes(path: pathlib.Path) -> bytes:
 
 def _read_text(path: pathlib.Path) -> str:
     """The file's text: UTF-8 (BOM optional) or UTF-16 with a BOM.  ObjError otherwise."""
-    return _decode(_read_bytes(path), path)
+    return _decode(_read_bytes(path).tobytes(), path)
 
 
 def _is_file(path: pathlib.Path) -> bool:
@@ -173,14 +175,14 @@ def parse_obj(text: str, path="<string>", base_dir=None) -> Mesh:
     return _mesh(*_records_of_text(text, path), base_dir)
 
 
-def _records_of_bytes(data: bytes, path, tell=None):
-    """(Records, Geometry, Source) of a file's bytes, decoded as _decode says;
+def _records_of_bytes(data: np.ndarray, path, tell=None):
+    """(Records, Geometry, Source) of a file's bytes (uint8), decoded as _decode says;
     ``tell(fraction)`` hears how far the scanner got."""
-    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        return _records_of_text(_decode(data, path), path)
-    body = memoryview(data)[3:] if data.startswith(_UTF8_BOM) else memoryview(data)
+    if data[:2].tobytes() in (b"\xff\xfe", b"\xfe\xff"):
+        return _records_of_text(_decode(data.tobytes(), path), path)
+    body = memoryview(data)[3:] if data[:3].tobytes() == _UTF8_BOM else memoryview(data)
     if not _is_utf8(body):
-        _decode(data, path)  # raises ObjError naming the line
+        _decode(data.tobytes(), path)  # raises ObjError naming the line
     if body[:3] == _UTF8_BOM:
         body = body[3:]  # a second BOM: the text's own, which parse_obj drops
     return _records_of_utf8(body, path, tell)
@@ -218,7 +220,7 @@ def _scan(body: memoryview, path, tell=None):
     """The compiled path: (Records, Geometry, Source), or None where it gives up."""
     global _compiling_said
     if not _compiling_said and not objscan.on_disk():  # say so instead of looking hung
-        print("softxenon: compiling the OBJ loader (first run only; 10-20 s)...",
+        print("softxenon: compiling the OBJ loader (first run only; about 10 s)...",
               file=sys.stderr, flush=True)
     _compiling_said = True
     found = objscan.scan(np.frombuffer(body, np.uint8), tell)

@@ -11,8 +11,8 @@ pass over the bytes: :func:`_fill` writes records until an array is full, then
 It does not guess: anything it does not handle exactly as the Python path would -- a
 continuation backslash, a '#' inside a token, a byte outside ASCII in a record, a token
 that is not a plain number or index, or any error at all -- makes :func:`scan` return
-FALLBACK, and the loader parses the file with the Python path, which also writes the
-error message.  Lines other than v, vt, vn, f, s, l and p (o, g, usemtl, mtllib, unknown
+None, and the loader parses the file with the Python path, which also writes the error
+message.  Lines other than v, vt, vn, f, s, l and p (o, g, usemtl, mtllib, unknown
 keywords, anything outside ASCII) are handed back to Python as spans of bytes.
 
 Numbers outside the exact fast path of softxenon/strtod.py (``nan``, 17 digits, ...)
@@ -56,6 +56,9 @@ def _is_blank(c):
     return c == 32 or c == 9 or c == 11 or c == 12 or 28 <= c <= 31
 
 
+# The small loops here (line end, blanks, token end) are inlined by numba itself
+# (inline='always'): inlined by LLVM (forceinline), as the other helpers are, they ran
+# at half the speed.
 @njit(cache=True, inline='always')
 def _line_end(data, i):
     n = data.size
@@ -72,8 +75,6 @@ def _next_line(data, end):
     return end + 1
 
 
-# The small loops below are inlined by numba itself (inline='always'): inlined by LLVM
-# (forceinline), as the other helpers are, they ran at half the speed.
 @njit(cache=True, inline='always')
 def _skip_blanks(data, i):
     while i < data.size and _is_blank(data[i]):
@@ -418,7 +419,7 @@ def scan(data: np.ndarray, tell=None) -> Scanned | None:
     """The records of the bytes ``data`` (uint8), or None where the Python path must
     read them.  _fill runs until it is done; when an array is full it is grown here.
     ``tell(fraction)``, if given, hears how far it got every _PAUSE_EVERY bytes."""
-    room = max(64, data.size // 256)  # a first guess of the records of each kind
+    room = max(64, data.size // 32)  # a first guess of the records of each kind
     sizes = {"positions": 3 * room, "colors": 0, "texcoords": 2 * room, "normals": 3 * room,
              "corner_v": 3 * room, "corner_vt": 3 * room, "corner_vn": 3 * room,
              "other": 4 * 64, "text": 256, "targets": 2 * _MAX_NUMBERS}
