@@ -235,13 +235,11 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
             continue
 
         # no frame waits for a compile: until the state's shading is ready, frames keep
-        # the one they have (before the first, any that is ready), saying what compiles
+        # the one they have (before the first: the dark frame), saying what compiles
         if renderer.ready(BUILTIN[state.shading], draws):
             drawn, waiting_since = state.shading, None
         else:
             waiting_since = waiting_since or now
-            if drawn is None:
-                drawn = next((name for name, p in BUILTIN.items() if renderer.ready(p, draws)), None)
         compiling = (None if waiting_since is None else
                      f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
 
