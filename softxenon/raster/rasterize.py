@@ -131,7 +131,7 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
     Short rows are taken whole (the divisions would cost more than they save)."""
     if n < SPAN_MIN:
         return 0, n
-    lo, hi = edge_span(e0, step0, 0, n)
+    lo, hi = edge_span(e0, step0, np.int64(0), n)  # not a literal 0: edge_span compiled once
     lo, hi = edge_span(e1, step1, lo, hi)
     lo, hi = edge_span(e2, step2, lo, hi)
     hi = min(max(hi, 0), n)
