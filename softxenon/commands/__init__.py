@@ -28,7 +28,10 @@ def add_render_flags(parser):
 
 
 def scene_from_args(args):
+    """The scene the command line names; a long load says how far it got (unless -q)."""
+    from softxenon import progress
     from softxenon.scene import load_scene_or_obj
+    progress.show_on_terminal(not getattr(args, "quiet", False))
     scene = load_scene_or_obj(args.scene)
     return scene.with_options(size=args.size, shading=args.shading)
 

@@ -16,11 +16,9 @@ def configure(parser):
 
 
 def run(args) -> int:
-    from softxenon import progress
     from softxenon.render import Renderer
     from softxenon.shaders import load_program
 
-    progress.show_on_terminal(not args.quiet)  # long loads say how far they got
     scene = scene_from_args(args)
     program = load_program(args.shader) if args.shader else None
     start = time.perf_counter()

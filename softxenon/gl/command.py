@@ -22,10 +22,8 @@ def configure(parser):
 
 
 def run(args) -> int:
-    from softxenon import progress
     from softxenon.gl.renderer import GLRenderer
 
-    progress.show_on_terminal(not args.quiet)  # long loads say how far they got
     scene = scene_from_args(args)
     renderer = GLRenderer(args.backend)
     try:

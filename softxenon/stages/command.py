@@ -26,10 +26,8 @@ def configure(parser):
 
 def run(args) -> int:
     """Write the pictures and the page; one line on stderr unless --quiet."""
-    from softxenon import progress
     from softxenon.commands import scene_from_args
 
-    progress.show_on_terminal(not args.quiet)  # long loads say how far they got
     scene = scene_from_args(args)
     start = time.perf_counter()
     paths = write_stages(scene, args.output)
