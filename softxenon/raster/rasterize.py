@@ -212,14 +212,15 @@ class Fragments(NamedTuple):
     out: np.ndarray         # uint32 (room,): the RGBA8 colours shade_batch returns
 
 
-@shader_function
+@njit(cache=True, inline="always")
 def fragment_queue(n_varyings, room):
     return Fragments(np.empty(room, dtype=np.int64), np.empty(room, dtype=np.int64),
                      np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float64),
                      np.empty((n_varyings, room), dtype=np.float32), np.empty(room, dtype=np.uint32))
 
 
-@shader_function
+# inlined by numba, not LLVM: as a forceinline call it slowed the shading pass down
+@njit(cache=True, inline="always")
 def queue_rows(tris, t, py, py1, tag, ids, q, queued):
     """Queue the pixels of triangle t's rows py..py1 whose tag is ``tag`` (they won pass 1),
     until the queue has no room for the next row.  Returns (the next row, queued).  Rows
