@@ -13,8 +13,8 @@ next job as soon as it has finished one.  The first job also draws a triangle th
 the whole pipeline, so that its own stages (clip, setup, the visibility pass, the
 read-backs) are compiled, once; the others compile only their program's kernels
 (:meth:`Pipeline.compile`).  Once a worker has done a job, the thread here that fed it
-runs the same job again, which now loads the machine code from the disk cache (tens of
-ms, measured: the viewer's frames go on meanwhile); then the job counts as finished.
+runs the same job again, which now loads the machine code from the disk cache (quick, and
+the viewer's frames go on meanwhile); then the job counts as finished.
 Only the built-in programs go to workers, which import them by name: any other is
 compiled where it is first drawn, as before.
 
