@@ -209,7 +209,7 @@ class Fragments(NamedTuple):
     at_x: np.ndarray        # int64 (room,): the pixel's column
     at_y: np.ndarray        # int64 (room,): and its row
     weights: np.ndarray     # float32 (3, room): perspective-correct barycentrics
-    duvs: np.ndarray        # float64 (4, room): du/dx, dv/dx, du/dy, dv/dy (mipmaps only)
+    duvs: np.ndarray        # float32 (4, room): du/dx, dv/dx, du/dy, dv/dy (mipmaps only)
     frag: np.ndarray        # float32 (V, room): the interpolated varyings
     out: np.ndarray         # uint32 (room,): the RGBA8 colours shade_batch returns
 
@@ -217,7 +217,7 @@ class Fragments(NamedTuple):
 @njit(cache=True, inline="always")
 def fragment_queue(n_varyings, room):
     return Fragments(np.empty(room, dtype=np.int64), np.empty(room, dtype=np.int64),
-                     np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float64),
+                     np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float32),
                      np.empty((n_varyings, room), dtype=np.float32), np.empty(room, dtype=np.uint32))
 
 

@@ -29,10 +29,9 @@ from collections import namedtuple
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_CODES, FILTER_LINEAR, FILTER_NEAREST
-from softxenon.raster.jit import float_bits, njit, shader_function
+from softxenon.raster.jit import float32_bits, njit, shader_function
 
 Texture = namedtuple("Texture", ["texels", "offsets", "widths", "heights", "filter"])
-INV_255 = 1.0 / 255.0  # an 8-bit texel k reads as k / 255
 
 
 # --- building (numpy, once per texture) ----------------------------------------------------
@@ -77,9 +76,9 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
         total += lv.shape[0] * lv.shape[1]
     return Texture(
         texels=pack_texels(np.concatenate(flat)),
-        offsets=np.array(offsets, dtype=np.int64),
-        widths=np.array(widths, dtype=np.int64),
-        heights=np.array(heights, dtype=np.int64),
+        offsets=np.array(offsets, dtype=np.int32),  # 32-bit: the sampler's index arithmetic
+        widths=np.array(widths, dtype=np.int32),
+        heights=np.array(heights, dtype=np.int32),
         filter=(0,) * FILTER_CODES[filter],
     )
 
@@ -106,66 +105,93 @@ def unpack_texels(packed: np.ndarray) -> np.ndarray:
 
 
 # --- sampling (jitted, per fragment) -------------------------------------------------------
-# (np.floor, not math.floor: in numba math.floor returns an int64, which overflows for a
-# huge uv and then indexes out of bounds)
+# In float32, as GLSL, llvmpipe and GPUs filter: a float32 takes half the SIMD register of a
+# float64, so the shading loop runs twice the fragments per instruction.  Integers are kept
+# to 32 bits the same way (np.int32 / np.uint32: numba widens integer arithmetic to int64,
+# and LLVM narrows it back only when the result is cut to 32 bits); a texel index is a
+# uint32, so numba adds no negative-index fix-up and the gathers take 32-bit indices.
+
+float32 = np.float32
+ZERO, HALF, ONE = float32(0.0), float32(0.5), float32(1.0)
+BYTE = float32(1.0 / 255.0)  # an 8-bit texel k reads as k / 255
+INV_2_23 = float32(2.0 ** -23)  # a float32's mantissa has 23 bits
+
 
 # forceinline: LLVM inlines these into the shading loop (numba's own inline="always"
 # would too, but inlining a function that takes arrays at numba's level leaves
 # reference-count calls in the loop, and those keep LLVM from vectorising it)
 @shader_function
-def texel_bytes(tex, level, x, y):
-    """Texel (x, y) of a level as its three bytes (0..255, as floats); x and y must
-    already be wrapped into the level.  The callers scale by 1 / 255 once, after
-    filtering, not once per texel and channel."""
-    # unsigned: the index is never negative, and numba then leaves out its check for a
-    # negative index (4 instructions per texel in the SIMD loop)
-    w, _ = level_size(tex, level)
-    t = tex.texels[np.uint64(tex.offsets[np.uint64(level)] + y * w + x)]
-    return float(t & 255), float((t >> 8) & 255), float(t >> 16)  # packed with no 4th byte
-
-
-@shader_function
 def level_size(tex, level):
     """A level's width and height: GL's max(1, size >> level), as glGenerateMipmap (and
     build_texture) made them.  Worked out, not looked up: in the SIMD loop a look-up per
     level is a gather instruction, two of them per sample."""
-    return max(tex.widths[0] >> level, 1), max(tex.heights[0] >> level, 1)
+    return np.int32(max(tex.widths[0] >> level, 1)), np.int32(max(tex.heights[0] >> level, 1))
+
+
+@shader_function
+def repeat(u):
+    """GL_REPEAT: u's fraction, in [0, 1]; exact for every finite float32 (a huge one is
+    an integer: 0), so no integer overflows however large the uv."""
+    return u - np.floor(u)
+
+
+@shader_function
+def fetch(array, i):
+    """array[i] for an index 0 <= i < 2**31, kept to 32 bits: unsigned, so numba adds no
+    negative-index fix-up, and with its top bit known clear, so that LLVM's gathers take
+    32-bit indices (16 lanes per AVX-512 instruction instead of 8)."""
+    return array[np.uint32(i) & np.uint32(0x7FFFFFFF)]
+
+
+@shader_function
+def texel(tex, base, w, x, y):
+    """The packed texel (x, y) of the level that starts at ``base`` and is ``w`` wide;
+    x and y must already be wrapped into the level."""
+    return fetch(tex.texels, base + y * w + x)
+
+
+@shader_function
+def texel_bytes(t):
+    """A packed texel's three bytes, 0..255, as float32s.  The callers scale by 1 / 255
+    once, after filtering, not once per texel and channel."""
+    return (float32(np.int32(t & 255)), float32(np.int32((t >> 8) & 255)),
+            float32(np.int32(t >> 16)))  # packed with no 4th byte
 
 
 @shader_function
 def sample_nearest(tex, level, u, v):
-    # REPEAT first (fract), so that huge uv never overflow an integer
     w, h = level_size(tex, level)
-    x = min(int(np.floor((u - np.floor(u)) * w)), w - 1)
-    y = min(int(np.floor((v - np.floor(v)) * h)), h - 1)
-    r, g, b = texel_bytes(tex, level, x, y)
-    return r * INV_255, g * INV_255, b * INV_255
+    x = min(np.int32(np.floor(repeat(u) * float32(w))), w - 1)
+    y = min(np.int32(np.floor(repeat(v) * float32(h))), h - 1)
+    r, g, b = texel_bytes(texel(tex, fetch(tex.offsets, level), w, x, y))
+    return r * BYTE, g * BYTE, b * BYTE
 
 
 @shader_function
 def sample_linear(tex, level, u, v):
     w, h = level_size(tex, level)
-    s = (u - np.floor(u)) * w - 0.5  # REPEAT first; texel centres at +0.5
-    t = (v - np.floor(v)) * h - 0.5
+    s = repeat(u) * float32(w) - HALF  # texel centres at +0.5
+    t = repeat(v) * float32(h) - HALF
     fs = np.floor(s)
     ft = np.floor(t)
     fx = s - fs
     fy = t - ft
-    # s is in [-0.5, w - 0.5), so the left texel is -1..w-1: wrap with a compare, not a %
-    x0 = int(fs)
-    y0 = int(ft)
+    # s is in [-0.5, w - 0.5], so the left texel is -1..w-1: wrap with a compare, not a %
+    x0 = np.int32(fs)
+    y0 = np.int32(ft)
     x0 = min(x0 + w if x0 < 0 else x0, w - 1)
     y0 = min(y0 + h if y0 < 0 else y0, h - 1)
     x1 = x0 + 1 if x0 + 1 < w else 0
     y1 = y0 + 1 if y0 + 1 < h else 0
-    r00, g00, b00 = texel_bytes(tex, level, x0, y0)
-    r10, g10, b10 = texel_bytes(tex, level, x1, y0)
-    r01, g01, b01 = texel_bytes(tex, level, x0, y1)
-    r11, g11, b11 = texel_bytes(tex, level, x1, y1)
-    w00 = (1 - fx) * (1 - fy) * INV_255  # the weights carry the bytes' 1 / 255
-    w10 = fx * (1 - fy) * INV_255
-    w01 = (1 - fx) * fy * INV_255
-    w11 = fx * fy * INV_255
+    base = fetch(tex.offsets, level)
+    r00, g00, b00 = texel_bytes(texel(tex, base, w, x0, y0))
+    r10, g10, b10 = texel_bytes(texel(tex, base, w, x1, y0))
+    r01, g01, b01 = texel_bytes(texel(tex, base, w, x0, y1))
+    r11, g11, b11 = texel_bytes(texel(tex, base, w, x1, y1))
+    w00 = (ONE - fx) * (ONE - fy) * BYTE  # the weights carry the bytes' 1 / 255
+    w10 = fx * (ONE - fy) * BYTE
+    w01 = (ONE - fx) * fy * BYTE
+    w11 = fx * fy * BYTE
     return (w00 * r00 + w10 * r10 + w01 * r01 + w11 * r11,
             w00 * g00 + w10 * g10 + w01 * g01 + w11 * g11,
             w00 * b00 + w10 * b10 + w01 * b01 + w11 * b11)
@@ -177,19 +203,17 @@ def level_of_detail(tex, duv):
 
     The log2 is the piecewise-linear one Mesa's llvmpipe uses (exponent + mantissa - 1,
     at most 0.043 below the exact value; the GL spec allows approximations), read off
-    the float's bits: with it the mip blend matches the OpenGL reference to within a
+    the float32's bits: with it the mip blend matches the OpenGL reference to within a
     level (reference/README.md)."""
-    w = tex.widths[0]
-    h = tex.heights[0]
-    dudx, dvdx, dudy, dvdy = duv
-    rx2 = (dudx * w) ** 2 + (dvdx * h) ** 2
-    ry2 = (dudy * w) ** 2 + (dvdy * h) ** 2
-    rho2 = max(rx2, ry2)
-    bits = float_bits(rho2)  # rho2 = m * 2**e with m in [1, 2): e and m - 1 are its bits
-    e = (bits >> 52) - 1023
-    m1 = (bits & 0xFFFFFFFFFFFFF) * 2.220446049250313e-16  # the mantissa's fraction, / 2**52
-    lod = 0.5 * (e + m1)  # lambda = log2(sqrt(rho2)) = log2(rho2) / 2; inf -> 512: smallest level
-    return lod if rho2 > 0.0 else -1.0  # zero, or NaN from a degenerate footprint
+    w = float32(np.int32(tex.widths[0]))
+    h = float32(np.int32(tex.heights[0]))
+    dsdx, dtdx = float32(duv[0]) * w, float32(duv[1]) * h
+    dsdy, dtdy = float32(duv[2]) * w, float32(duv[3]) * h
+    rho2 = max(dsdx * dsdx + dtdx * dtdx, dsdy * dsdy + dtdy * dtdy)
+    # rho2 = m * 2**e with m in [1, 2): its bits / 2**23 are e + 127 + (m - 1)
+    log2_rho2 = float32(float32_bits(rho2)) * INV_2_23 - float32(127.0)
+    lod = HALF * log2_rho2  # lambda = log2(sqrt(rho2)) = log2(rho2) / 2; inf -> 64: the smallest level
+    return lod if rho2 > ZERO else -ONE  # zero, or NaN from a degenerate footprint
 
 
 @shader_function
@@ -197,12 +221,12 @@ def trilinear(tex, u, v, lod):
     """GL_LINEAR_MIPMAP_LINEAR: levels floor(lod) and the next, blended by lod's fraction;
     lod <= 0 (magnification) is GL_LINEAR on level 0, beyond the chain its last level.
     Both samples are always taken (with a blend of 0 where one is enough): no branch."""
-    top = tex.offsets.shape[0] - 1
-    d = min(max(np.floor(lod), 0.0), float(top))
-    f = lod - d if 0.0 < lod and d < top else 0.0
-    d0 = int(d)
+    top = float32(np.int32(tex.offsets.shape[0] - 1))
+    d = min(max(np.floor(lod), ZERO), top)
+    f = lod - d if ZERO < lod and d < top else ZERO
+    d0 = np.int32(d)
     r0, g0, b0 = sample_linear(tex, d0, u, v)
-    r1, g1, b1 = sample_linear(tex, min(d0 + 1, top), u, v)
+    r1, g1, b1 = sample_linear(tex, min(d0 + 1, np.int32(top)), u, v)
     return r0 + f * (r1 - r0), g0 + f * (g1 - g0), b0 + f * (b1 - b0)
 
 
@@ -210,15 +234,15 @@ def trilinear(tex, u, v, lod):
 def texture(tex, uv, duv):
     """GLSL's texture(sampler, uv): ``duv`` = (du/dx, dv/dx, du/dy, dv/dy), the screen-space
     derivatives of uv that a GPU takes from the 2x2 pixel quad; the rasterizer supplies them.
-    A uv that is not finite samples black."""
-    u, v = uv
-    finite = math.isfinite(u) and math.isfinite(v)
-    u = u if finite else 0.0
-    v = v if finite else 0.0
+    In float32, as GLSL's vec2; a uv that is not finite samples black."""
+    u, v = float32(uv[0]), float32(uv[1])
+    finite = math.isfinite(u) & math.isfinite(v)
+    u = u if finite else ZERO
+    v = v if finite else ZERO
     if filter_of(tex) == FILTER_NEAREST:  # settled when compiled (see filter_of)
         r, g, b = sample_nearest(tex, 0, u, v)
     elif filter_of(tex) == FILTER_LINEAR:
         r, g, b = sample_linear(tex, 0, u, v)
     else:
         r, g, b = trilinear(tex, u, v, level_of_detail(tex, duv))
-    return (r, g, b) if finite else (0.0, 0.0, 0.0)
+    return (r, g, b) if finite else (ZERO, ZERO, ZERO)
