@@ -12,8 +12,8 @@ from softxenon import transforms
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.pipeline import Pipeline
 from softxenon.raster.setup import setup_triangles, triangle_buffers
-from softxenon.raster.texture import (build_texture, level_of_detail, level_size, pack_texels, sample_linear,
-                                      sample_nearest, texture, unpack_texels)
+from softxenon.raster.texture import (build_texture, level_of_detail, level_size, level_texels, pack_texels,
+                                      sample_linear, sample_nearest, texture, unpack_texels)
 
 
 # --- vertex + setup -----------------------------------------------------------------------
@@ -280,8 +280,7 @@ def test_rendered_quad_minified_two_to_one_samples_mip_level_one():
     t = build_texture(np.zeros((64, 64, 4), np.uint8), "mipmap")
     levels = [np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])]
     for level, colour in enumerate(levels):  # paint levels 0, 1, 2 flat green, red, blue
-        o, n = t.offsets[level], t.widths[level] * t.heights[level]
-        t.texels[o:o + n] = pack_texels((colour * 255).astype(np.uint8)[None, :])[0]
+        level_texels(t, level)[:] = pack_texels((colour * 255).astype(np.uint8)[None, :])[0]
     # an NDC quad of -0.5..0.5 on a 64x64 framebuffer is 32x32 pixels, uv 0..1 over it
     quad = vertex_array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]],
                         [[0, 0], [1, 0], [1, 1], [0, 1]])
@@ -296,6 +295,17 @@ def test_texels_pack_one_int32_each_and_unpack_to_the_same_bytes():
     packed = pack_texels(rgb)
     assert packed.dtype == np.int32 and packed.tolist() == [0, 0xFFFFFF, 1 | 2 << 8 | 3 << 16, 200 | 100 << 8 | 50 << 16]
     assert (unpack_texels(packed) == rgb).all()
+
+
+def test_each_level_is_stored_with_a_border_that_repeats_the_opposite_edges():
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 256, (5, 7, 4), dtype=np.uint8)
+    t = build_texture(img, "mipmap")
+    for level in range(len(t.widths)):
+        stored = level_texels(t, level)
+        inner = stored[1:-1, 1:-1]
+        assert np.array_equal(stored, np.pad(inner, 1, mode="wrap"))
+    assert np.array_equal(unpack_texels(level_texels(t, 0)[1:-1, 1:-1].reshape(-1)).reshape(5, 7, 3), img[..., :3])
 
 
 @pytest.mark.parametrize("w, h", [(256, 256), (37, 5), (1, 100), (640, 3)])

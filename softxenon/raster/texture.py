@@ -2,15 +2,20 @@
 
 A :class:`Texture` holds a mip chain built once per texture: every level's RGB texels as
 8-bit values, like an RGBA8 GL texture (read as k / 255), packed into one int32 per
-texel (r | g << 8 | b << 16) in one flat array, level L starting at ``offsets[L]`` and
-measuring ``widths[L]`` x ``heights[L]``.  Bytes, not floats: a quarter of the memory
-and of the cache traffic; one int32 per texel, so that the SIMD shading loop fetches a
-texel for 8 fragments with one gather instruction.  Row 0 of level 0 is the image's
-bottom row, so uv (0, 0) is its bottom-left corner.
+texel (r | g << 8 | b << 16) in one flat array.  Bytes, not floats: a quarter of the
+memory and of the cache traffic; one int32 per texel, so that the SIMD shading loop
+fetches a texel for 16 fragments with one gather instruction.  Row 0 of level 0 is the
+image's bottom row, so uv (0, 0) is its bottom-left corner.
+
+Each level (``widths[L]`` x ``heights[L]``) is stored with a one-texel border all round
+that repeats the opposite edge (REPEAT): rows of w + 2 texels, texel (x, y) for
+-1 <= x <= w, -1 <= y <= h at ``offsets[L] + y * (w + 2) + x``.  A bilinear footprint
+(x0..x0 + 1, y0..y0 + 1) is then always four stored neighbours, with no wrapping to
+work out per texel.
 
 The samplers are written without data-dependent branches (min/max and conditional
 expressions, which become selects): every fragment of a batch runs the same
-instructions, which is what lets LLVM shade 8 at a time (rasterize.shade_batch).
+instructions, which is what lets LLVM shade 16 at a time (rasterize.shade_batch).
 
 Filters (``filter_of(tex)``), all with REPEAT wrapping on both axes:
     nearest  GL_NEAREST for both minification and magnification
@@ -20,8 +25,7 @@ Filters (``filter_of(tex)``), all with REPEAT wrapping on both axes:
 The level of detail is GL's (spec 8.14.1): with the screen-space derivatives of uv
 scaled to level-0 texels, rho = max(|d(uv)/dx|, |d(uv)/dy|) and lambda = log2(rho);
 lambda <= 0 magnifies (level 0, linear), otherwise levels floor(lambda) and the next
-one are blended by its fraction.
-"""
+one are blended by its fraction."""
 
 import math
 from collections import namedtuple
@@ -69,11 +73,12 @@ def build_texture(rgba: np.ndarray, filter: str = "mipmap") -> Texture:
     offsets, widths, heights, flat = [], [], [], []
     total = 0
     for lv in levels:
-        offsets.append(total)
-        heights.append(lv.shape[0])
-        widths.append(lv.shape[1])
-        flat.append(lv.reshape(-1, 3))
-        total += lv.shape[0] * lv.shape[1]
+        h, w = lv.shape[:2]
+        offsets.append(total + (w + 2) + 1)  # texel (0, 0): inside the border
+        heights.append(h)
+        widths.append(w)
+        flat.append(np.pad(lv, ((1, 1), (1, 1), (0, 0)), mode="wrap").reshape(-1, 3))
+        total += (w + 2) * (h + 2)
     return Texture(
         texels=pack_texels(np.concatenate(flat)),
         offsets=np.array(offsets, dtype=np.int32),  # 32-bit: the sampler's index arithmetic
@@ -99,6 +104,14 @@ def pack_texels(rgb: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(rgb[:, 0] | (rgb[:, 1] << 8) | (rgb[:, 2] << 16))
 
 
+def level_texels(tex: Texture, level: int) -> np.ndarray:
+    """Level ``level`` as stored, its border included: an (h + 2, w + 2) view of the
+    packed texels (row 1, column 1 is texel (0, 0))."""
+    w, h = int(tex.widths[level]), int(tex.heights[level])
+    start = int(tex.offsets[level]) - (w + 2) - 1
+    return tex.texels[start:start + (w + 2) * (h + 2)].reshape(h + 2, w + 2)
+
+
 def unpack_texels(packed: np.ndarray) -> np.ndarray:
     """(N,) int32 -> (N, 3) uint8, the inverse of pack_texels."""
     return np.stack([(packed >> s) & 255 for s in (0, 8, 16)], axis=-1).astype(np.uint8)
@@ -110,6 +123,12 @@ def unpack_texels(packed: np.ndarray) -> np.ndarray:
 # to 32 bits the same way (np.int32 / np.uint32: numba widens integer arithmetic to int64,
 # and LLVM narrows it back only when the result is cut to 32 bits); a texel index is a
 # uint32, so numba adds no negative-index fix-up and the gathers take 32-bit indices.
+#
+# AVX2 kernels load texels one lane at a time (gathers are slow there), and LLVM then
+# computes everything a texel index depends on (uv, level, coordinates) one lane at a
+# time too.  That work is kept short and free of selects, each of which would become a
+# branch per lane: the level's border saves the wrapping, max() clamps a NaN coordinate
+# to a texel (one instruction).
 
 float32 = np.float32
 ZERO, HALF, ONE = float32(0.0), float32(0.5), float32(1.0)
@@ -144,10 +163,10 @@ def fetch(array, i):
 
 
 @shader_function
-def texel(tex, base, w, x, y):
-    """The packed texel (x, y) of the level that starts at ``base`` and is ``w`` wide;
-    x and y must already be wrapped into the level."""
-    return fetch(tex.texels, base + y * w + x)
+def texel(tex, origin, w, x, y):
+    """The packed texel (x, y), -1 <= x <= w and -1 <= y <= h, of the level whose texel
+    (0, 0) is at ``origin`` and which is ``w`` wide (rows of w + 2: the REPEAT border)."""
+    return fetch(tex.texels, origin + y * (w + 2) + x)
 
 
 @shader_function
@@ -161,8 +180,8 @@ def texel_bytes(t):
 @shader_function
 def sample_nearest(tex, level, u, v):
     w, h = level_size(tex, level)
-    x = min(np.int32(np.floor(repeat(u) * float32(w))), w - 1)
-    y = min(np.int32(np.floor(repeat(v) * float32(h))), h - 1)
+    x = min(np.int32(max(ZERO, repeat(u)) * float32(w)), w - 1)  # NaN -> 0
+    y = min(np.int32(max(ZERO, repeat(v)) * float32(h)), h - 1)
     r, g, b = texel_bytes(texel(tex, fetch(tex.offsets, level), w, x, y))
     return r * BYTE, g * BYTE, b * BYTE
 
@@ -170,24 +189,20 @@ def sample_nearest(tex, level, u, v):
 @shader_function
 def sample_linear(tex, level, u, v):
     w, h = level_size(tex, level)
-    s = repeat(u) * float32(w) - HALF  # texel centres at +0.5
-    t = repeat(v) * float32(h) - HALF
+    s = max(-HALF, repeat(u) * float32(w) - HALF)  # texel centres at +0.5; NaN -> -0.5
+    t = max(-HALF, repeat(v) * float32(h) - HALF)
     fs = np.floor(s)
     ft = np.floor(t)
     fx = s - fs
     fy = t - ft
-    # s is in [-0.5, w - 0.5], so the left texel is -1..w-1: wrap with a compare, not a %
+    # the bottom-left texel, -1..w-1 and -1..h-1: the level's border holds the wrapped ones
     x0 = np.int32(fs)
     y0 = np.int32(ft)
-    x0 = min(x0 + w if x0 < 0 else x0, w - 1)
-    y0 = min(y0 + h if y0 < 0 else y0, h - 1)
-    x1 = x0 + 1 if x0 + 1 < w else 0
-    y1 = y0 + 1 if y0 + 1 < h else 0
-    base = fetch(tex.offsets, level)
-    r00, g00, b00 = texel_bytes(texel(tex, base, w, x0, y0))
-    r10, g10, b10 = texel_bytes(texel(tex, base, w, x1, y0))
-    r01, g01, b01 = texel_bytes(texel(tex, base, w, x0, y1))
-    r11, g11, b11 = texel_bytes(texel(tex, base, w, x1, y1))
+    origin = fetch(tex.offsets, level)
+    r00, g00, b00 = texel_bytes(texel(tex, origin, w, x0, y0))
+    r10, g10, b10 = texel_bytes(texel(tex, origin, w, x0 + 1, y0))
+    r01, g01, b01 = texel_bytes(texel(tex, origin, w, x0, y0 + 1))
+    r11, g11, b11 = texel_bytes(texel(tex, origin, w, x0 + 1, y0 + 1))
     w00 = (ONE - fx) * (ONE - fy) * BYTE  # the weights carry the bytes' 1 / 255
     w10 = fx * (ONE - fy) * BYTE
     w01 = (ONE - fx) * fy * BYTE
@@ -234,11 +249,10 @@ def trilinear(tex, u, v, lod):
 def texture(tex, uv, duv):
     """GLSL's texture(sampler, uv): ``duv`` = (du/dx, dv/dx, du/dy, dv/dy), the screen-space
     derivatives of uv that a GPU takes from the 2x2 pixel quad; the rasterizer supplies them.
-    In float32, as GLSL's vec2; a uv that is not finite samples black."""
+    In float32, as GLSL's vec2.  A uv that is not finite samples black (the samplers read
+    some texel for it, their NaN clamped, and the colour is replaced here)."""
     u, v = float32(uv[0]), float32(uv[1])
     finite = math.isfinite(u) & math.isfinite(v)
-    u = u if finite else ZERO
-    v = v if finite else ZERO
     if filter_of(tex) == FILTER_NEAREST:  # settled when compiled (see filter_of)
         r, g, b = sample_nearest(tex, 0, u, v)
     elif filter_of(tex) == FILTER_LINEAR:
