@@ -128,12 +128,14 @@ def unpack_texels(packed: np.ndarray) -> np.ndarray:
 # computes everything a texel index depends on (uv, level, coordinates) one lane at a
 # time too.  That work is kept short and free of selects, each of which would become a
 # branch per lane: the level's border saves the wrapping, max() clamps a NaN coordinate
-# to a texel (one instruction).
+# to a texel (one instruction), the mip level comes from the LOD's integer bits.
 
 float32 = np.float32
 ZERO, HALF, ONE = float32(0.0), float32(0.5), float32(1.0)
 BYTE = float32(1.0 / 255.0)  # an 8-bit texel k reads as k / 255
-INV_2_23 = float32(2.0 ** -23)  # a float32's mantissa has 23 bits
+LOD_ONE = 1 << 24  # lambda 1.0 in lod_fixed's fixed point
+SMALLEST_NORMAL = float32(2.0 ** -126)
+INV_LOD_ONE = float32(1.0 / LOD_ONE)
 
 
 # forceinline: LLVM inlines these into the shading loop (numba's own inline="always"
@@ -213,35 +215,43 @@ def sample_linear(tex, level, u, v):
 
 
 @shader_function
-def level_of_detail(tex, duv):
-    """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels.
+def lod_fixed(tex, duv):
+    """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels,
+    as a fixed-point int32 with 24 fraction bits (LOD_ONE is 1.0).
 
     The log2 is the piecewise-linear one Mesa's llvmpipe uses (exponent + mantissa - 1,
     at most 0.043 below the exact value; the GL spec allows approximations), read off
     the float32's bits: with it the mip blend matches the OpenGL reference to within a
-    level (reference/README.md)."""
+    level (reference/README.md).  rho2 = m * 2**e with m in [1, 2) has the bits
+    (e + 127 + (m - 1)) * 2**23, so bits - 127 * 2**23 is that log2 of rho2 with 23
+    fraction bits, and the same integer is lambda = log2(rho2) / 2 with 24."""
     w = float32(np.int32(tex.widths[0]))
     h = float32(np.int32(tex.heights[0]))
     dsdx, dtdx = float32(duv[0]) * w, float32(duv[1]) * h
     dsdy, dtdy = float32(duv[2]) * w, float32(duv[3]) * h
     rho2 = max(dsdx * dsdx + dtdx * dtdx, dsdy * dsdy + dtdy * dtdy)
-    # rho2 = m * 2**e with m in [1, 2): its bits / 2**23 are e + 127 + (m - 1)
-    log2_rho2 = float32(float32_bits(rho2)) * INV_2_23 - float32(127.0)
-    lod = HALF * log2_rho2  # lambda = log2(sqrt(rho2)) = log2(rho2) / 2; inf -> 64: the smallest level
-    return lod if rho2 > ZERO else -ONE  # zero, or NaN from a degenerate footprint
+    rho2 = max(SMALLEST_NORMAL, rho2)  # zero, or NaN from a degenerate footprint: -63, level 0
+    return np.int32(float32_bits(rho2) - 0x3F800000)  # inf -> 64: the smallest level
 
 
 @shader_function
-def trilinear(tex, u, v, lod):
-    """GL_LINEAR_MIPMAP_LINEAR: levels floor(lod) and the next, blended by lod's fraction;
-    lod <= 0 (magnification) is GL_LINEAR on level 0, beyond the chain its last level.
-    Both samples are always taken (with a blend of 0 where one is enough): no branch."""
-    top = float32(np.int32(tex.offsets.shape[0] - 1))
-    d = min(max(np.floor(lod), ZERO), top)
-    f = lod - d if ZERO < lod and d < top else ZERO
-    d0 = np.int32(d)
+def level_of_detail(tex, duv):
+    """lambda (lod_fixed) as a float32."""
+    return float32(lod_fixed(tex, duv)) * INV_LOD_ONE
+
+
+@shader_function
+def trilinear(tex, u, v, lam):
+    """GL_LINEAR_MIPMAP_LINEAR at lambda ``lam`` (lod_fixed): levels floor(lambda) and the
+    next, blended by lambda's fraction; lambda <= 0 (magnification) is GL_LINEAR on level
+    0, beyond the chain its last level.  Both samples are always taken (with a blend of 0
+    where one is enough): no branch."""
+    top = np.int32(tex.offsets.shape[0] - 1)
+    d0 = np.int32(min(max(lam >> 24, 0), top))  # floor(lambda)
+    blend = 0 < lam and d0 < top
+    f = float32(np.int32(lam & (LOD_ONE - 1))) * INV_LOD_ONE if blend else ZERO
     r0, g0, b0 = sample_linear(tex, d0, u, v)
-    r1, g1, b1 = sample_linear(tex, min(d0 + 1, np.int32(top)), u, v)
+    r1, g1, b1 = sample_linear(tex, min(d0 + 1, top), u, v)
     return r0 + f * (r1 - r0), g0 + f * (g1 - g0), b0 + f * (b1 - b0)
 
 
@@ -258,5 +268,5 @@ def texture(tex, uv, duv):
     elif filter_of(tex) == FILTER_LINEAR:
         r, g, b = sample_linear(tex, 0, u, v)
     else:
-        r, g, b = trilinear(tex, u, v, level_of_detail(tex, duv))
+        r, g, b = trilinear(tex, u, v, lod_fixed(tex, duv))
     return (r, g, b) if finite else (ZERO, ZERO, ZERO)
