@@ -33,7 +33,7 @@ from collections import namedtuple
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_CODES, FILTER_LINEAR, FILTER_NEAREST
-from softxenon.raster.jit import float32_bits, njit, shader_function
+from softxenon.raster.jit import bits_float32, float32_bits, njit, shader_function
 
 Texture = namedtuple("Texture", ["texels", "offsets", "widths", "heights", "filter"])
 
@@ -119,23 +119,25 @@ def unpack_texels(packed: np.ndarray) -> np.ndarray:
 
 # --- sampling (jitted, per fragment) -------------------------------------------------------
 # In float32, as GLSL, llvmpipe and GPUs filter: a float32 takes half the SIMD register of a
-# float64, so the shading loop runs twice the fragments per instruction.  Integers are kept
-# to 32 bits the same way (np.int32 / np.uint32: numba widens integer arithmetic to int64,
-# and LLVM narrows it back only when the result is cut to 32 bits); a texel index is a
-# uint32, so numba adds no negative-index fix-up and the gathers take 32-bit indices.
+# float64, so the shading loop runs twice the fragments per instruction.  Integers are cut
+# to 32 bits (np.int32 / np.uint32) wherever they meet a float or an array: numba widens
+# integer arithmetic to int64, and a 64-bit conversion or gather index takes twice the
+# instructions.  A texel index is a uint32 with its top bit clear: numba adds no
+# negative-index fix-up, and the gathers take 32-bit indices.
 #
 # AVX2 kernels load texels one lane at a time (gathers are slow there), and LLVM then
 # computes everything a texel index depends on (uv, level, coordinates) one lane at a
 # time too.  That work is kept short and free of selects, each of which would become a
 # branch per lane: the level's border saves the wrapping, max() clamps a NaN coordinate
-# to a texel (one instruction), the mip level comes from the LOD's integer bits.
+# to a texel (one instruction), the level of detail is clamped as a float and its level
+# read off its bits.
 
 float32 = np.float32
 ZERO, HALF, ONE = float32(0.0), float32(0.5), float32(1.0)
 BYTE = float32(1.0 / 255.0)  # an 8-bit texel k reads as k / 255
 LOD_ONE = 1 << 24  # lambda 1.0 in lod_fixed's fixed point
-SMALLEST_NORMAL = float32(2.0 ** -126)
 INV_LOD_ONE = float32(1.0 / LOD_ONE)
+LOW_31 = np.uint32(0x7FFFFFFF)  # an index below 2**31: its top bit known clear
 
 
 # forceinline: LLVM inlines these into the shading loop (numba's own inline="always"
@@ -161,14 +163,14 @@ def fetch(array, i):
     """array[i] for an index 0 <= i < 2**31, kept to 32 bits: unsigned, so numba adds no
     negative-index fix-up, and with its top bit known clear, so that LLVM's gathers take
     32-bit indices (16 lanes per AVX-512 instruction instead of 8)."""
-    return array[np.uint32(i) & np.uint32(0x7FFFFFFF)]
+    return array[np.uint32(i) & LOW_31]
 
 
 @shader_function
-def texel(tex, origin, w, x, y):
-    """The packed texel (x, y), -1 <= x <= w and -1 <= y <= h, of the level whose texel
-    (0, 0) is at ``origin`` and which is ``w`` wide (rows of w + 2: the REPEAT border)."""
-    return fetch(tex.texels, origin + y * (w + 2) + x)
+def texel_index(tex, level, w, x, y):
+    """Where texel (x, y), -1 <= x <= w and -1 <= y <= h, of a level ``w`` wide is stored
+    (rows of w + 2: the REPEAT border), cut to 31 bits as fetch() does."""
+    return np.uint32(fetch(tex.offsets, level) + y * (w + 2) + x) & LOW_31
 
 
 @shader_function
@@ -184,27 +186,37 @@ def sample_nearest(tex, level, u, v):
     w, h = level_size(tex, level)
     x = min(np.int32(max(ZERO, repeat(u)) * float32(w)), w - 1)  # NaN -> 0
     y = min(np.int32(max(ZERO, repeat(v)) * float32(h)), h - 1)
-    r, g, b = texel_bytes(texel(tex, fetch(tex.offsets, level), w, x, y))
+    r, g, b = texel_bytes(tex.texels[texel_index(tex, level, w, x, y)])
     return r * BYTE, g * BYTE, b * BYTE
+
+
+@shader_function
+def footprint(tex, level, x0, y0):
+    """The texels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1) of a level, for
+    -1 <= x0 < w and -1 <= y0 < h (its border holds the wrapped ones): two stored rows
+    of two neighbours."""
+    w, _ = level_size(tex, level)
+    i = texel_index(tex, level, w, x0, y0)
+    j = np.uint32(i + w + 2) & LOW_31  # the row above
+    t = tex.texels
+    return t[i], t[i + np.uint32(1)], t[j], t[j + np.uint32(1)]
 
 
 @shader_function
 def sample_linear(tex, level, u, v):
     w, h = level_size(tex, level)
-    s = max(-HALF, repeat(u) * float32(w) - HALF)  # texel centres at +0.5; NaN -> -0.5
-    t = max(-HALF, repeat(v) * float32(h) - HALF)
-    fs = np.floor(s)
-    ft = np.floor(t)
-    fx = s - fs
-    fy = t - ft
+    # s + 1 for the sample point s = u * w - 0.5 (texel centres at +0.5): positive, so
+    # that the int conversion is the floor; NaN -> 0.5
+    s1 = max(HALF, repeat(u) * float32(w) + HALF)
+    t1 = max(HALF, repeat(v) * float32(h) + HALF)
+    fx = s1 - np.floor(s1)
+    fy = t1 - np.floor(t1)
     # the bottom-left texel, -1..w-1 and -1..h-1: the level's border holds the wrapped ones
-    x0 = np.int32(fs)
-    y0 = np.int32(ft)
-    origin = fetch(tex.offsets, level)
-    r00, g00, b00 = texel_bytes(texel(tex, origin, w, x0, y0))
-    r10, g10, b10 = texel_bytes(texel(tex, origin, w, x0 + 1, y0))
-    r01, g01, b01 = texel_bytes(texel(tex, origin, w, x0, y0 + 1))
-    r11, g11, b11 = texel_bytes(texel(tex, origin, w, x0 + 1, y0 + 1))
+    t00, t10, t01, t11 = footprint(tex, level, np.int32(s1) - 1, np.int32(t1) - 1)
+    r00, g00, b00 = texel_bytes(t00)
+    r10, g10, b10 = texel_bytes(t10)
+    r01, g01, b01 = texel_bytes(t01)
+    r11, g11, b11 = texel_bytes(t11)
     w00 = (ONE - fx) * (ONE - fy) * BYTE  # the weights carry the bytes' 1 / 255
     w10 = fx * (ONE - fy) * BYTE
     w01 = (ONE - fx) * fy * BYTE
@@ -217,21 +229,25 @@ def sample_linear(tex, level, u, v):
 @shader_function
 def lod_fixed(tex, duv):
     """lambda = log2(rho), rho the larger screen-space footprint of uv in level-0 texels,
-    as a fixed-point int32 with 24 fraction bits (LOD_ONE is 1.0).
+    clamped to the chain's levels [0, top], as a fixed-point int32 with 24 fraction bits
+    (LOD_ONE is 1.0).
 
     The log2 is the piecewise-linear one Mesa's llvmpipe uses (exponent + mantissa - 1,
     at most 0.043 below the exact value; the GL spec allows approximations), read off
     the float32's bits: with it the mip blend matches the OpenGL reference to within a
     level (reference/README.md).  rho2 = m * 2**e with m in [1, 2) has the bits
     (e + 127 + (m - 1)) * 2**23, so bits - 127 * 2**23 is that log2 of rho2 with 23
-    fraction bits, and the same integer is lambda = log2(rho2) / 2 with 24."""
+    fraction bits, and the same integer is lambda = log2(rho2) / 2 with 24.  The clamp
+    is on rho2, to [1, 4**top]: two float instructions, no integer select."""
     w = float32(np.int32(tex.widths[0]))
     h = float32(np.int32(tex.heights[0]))
     dsdx, dtdx = float32(duv[0]) * w, float32(duv[1]) * h
     dsdy, dtdy = float32(duv[2]) * w, float32(duv[3]) * h
     rho2 = max(dsdx * dsdx + dtdx * dtdx, dsdy * dsdy + dtdy * dtdy)
-    rho2 = max(SMALLEST_NORMAL, rho2)  # zero, or NaN from a degenerate footprint: -63, level 0
-    return np.int32(float32_bits(rho2) - 0x3F800000)  # inf -> 64: the smallest level
+    top = np.int32(tex.offsets.shape[0] - 1)
+    four_to_top = bits_float32(np.int32((127 + 2 * top) << 23))
+    rho2 = min(four_to_top, max(ONE, rho2))  # (in this order, NaN -> 1: level 0)
+    return np.int32(float32_bits(rho2) - 0x3F800000)
 
 
 @shader_function
@@ -242,16 +258,16 @@ def level_of_detail(tex, duv):
 
 @shader_function
 def trilinear(tex, u, v, lam):
-    """GL_LINEAR_MIPMAP_LINEAR at lambda ``lam`` (lod_fixed): levels floor(lambda) and the
-    next, blended by lambda's fraction; lambda <= 0 (magnification) is GL_LINEAR on level
-    0, beyond the chain its last level.  Both samples are always taken (with a blend of 0
-    where one is enough): no branch."""
+    """GL_LINEAR_MIPMAP_LINEAR at lambda ``lam`` (lod_fixed, in [0, top]): levels
+    floor(lambda) and the next, blended by lambda's fraction; lambda 0 (magnification
+    too) is level 0 alone, top the last level alone.  Both samples are always taken
+    (with a blend of 0 where one is enough): no branch."""
     top = np.int32(tex.offsets.shape[0] - 1)
-    d0 = np.int32(min(max(lam >> 24, 0), top))  # floor(lambda)
-    blend = 0 < lam and d0 < top
-    f = float32(np.int32(lam & (LOD_ONE - 1))) * INV_LOD_ONE if blend else ZERO
+    d0 = np.int32(lam >> 24)  # floor(lambda)
+    d1 = np.int32(d0 + (d0 < top))  # the next level, if there is one
+    f = float32(np.int32(lam & (LOD_ONE - 1))) * INV_LOD_ONE
     r0, g0, b0 = sample_linear(tex, d0, u, v)
-    r1, g1, b1 = sample_linear(tex, min(d0 + 1, top), u, v)
+    r1, g1, b1 = sample_linear(tex, d1, u, v)
     return r0 + f * (r1 - r0), g0 + f * (g1 - g0), b0 + f * (b1 - b0)
 
 
