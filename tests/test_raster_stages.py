@@ -305,7 +305,8 @@ def test_each_level_is_stored_with_a_border_that_repeats_the_opposite_edges():
         stored = level_texels(t, level)
         inner = stored[1:-1, 1:-1]
         assert np.array_equal(stored, np.pad(inner, 1, mode="wrap"))
-    assert np.array_equal(unpack_texels(level_texels(t, 0)[1:-1, 1:-1].reshape(-1)).reshape(5, 7, 3), img[..., :3])
+    level0 = level_texels(t, 0)[1:-1, 1:-1]  # inside the border: the image
+    assert np.array_equal(unpack_texels(level0.reshape(-1)).reshape(5, 7, 3), img[..., :3])
 
 
 @pytest.mark.parametrize("w, h", [(256, 256), (37, 5), (1, 100), (640, 3)])
