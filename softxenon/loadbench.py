@@ -10,7 +10,6 @@ load time and its peak resident memory (VmHWM).
 from __future__ import annotations
 
 import json
-import os
 import statistics
 import subprocess
 import sys

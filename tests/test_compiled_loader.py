@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import numpy_loader
-from conftest import MODELS, REPO
+from conftest import REPO
 from softxenon import obj as obj_module
 from softxenon import objtext
 from softxenon.errors import ObjError

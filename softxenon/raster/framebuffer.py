@@ -18,7 +18,7 @@ import numpy as np
 
 from softxenon.raster.bands import bands_to_image, clear_bands
 from softxenon.raster.conventions import DEPTH_CLEAR
-from softxenon.raster.jit import njit, shader_function
+from softxenon.raster.jit import shader_function
 from softxenon.raster.texture import unpack_texels
 
 

@@ -88,7 +88,10 @@ class Pipeline:
         self._queue = []            # the Draws waiting for resolve()
         self._token = 0
         self.workers = frame.Workers(threads)
-        self.threads = self.workers.threads
+
+    @property
+    def threads(self) -> int:
+        return self.workers.threads
 
     def draw(self, program, vertices, indices, uniforms, texture, cull=CULL_NONE) -> DrawStats:
         """Draw indexed triangles with a shader program now (glDrawElements)."""

@@ -146,7 +146,7 @@ def interpolate_varyings(weights, varyings, i0, i1, i2, frag, lo, hi):
 def link(program):
     """The compiled module of a :class:`softxenon.shaders.ShaderProgram`: it has
     ``run_vertex_shader`` and ``draw_triangles`` compiled with the program's shaders."""
-    key = (program.name, program.vertex, program.fragment, tuple(program.layout))
+    key = (program.name, program.vertex, program.fragment, program.varyings)
     if key in _linked:
         return _linked[key]
     source = module_source(program)

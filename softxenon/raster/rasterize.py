@@ -59,7 +59,6 @@ import numpy as np
 
 from softxenon.raster.bands import band_layout, band_rows_of
 from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL, is_top_left
-from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import njit, njit_noalias, shader_function
 from softxenon.raster.texture import filter_of
 

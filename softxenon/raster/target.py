@@ -65,7 +65,8 @@ def choose_target(environ=os.environ) -> Target:
     host_name, host = _host()
     host_features = host.flatten() if host is not None else ""
     host_isa = _isa_of(host_features)
-    if "NUMBA_CPU_NAME" in environ or "NUMBA_CPU_FEATURES" in environ:  # the user's own
+    users_own = "NUMBA_CPU_NAME" in environ or "NUMBA_CPU_FEATURES" in environ
+    if users_own:  # left as they are
         name = environ.get("NUMBA_CPU_NAME", host_name)
         features = environ.get("NUMBA_CPU_FEATURES")
         isa = _isa_of(features if features is not None else host_features)
@@ -85,9 +86,10 @@ def choose_target(environ=os.environ) -> Target:
             features = host_features + ",-prefer-256-bit"
     else:
         isa, name, features = "baseline", host_name, None
-    if requested != "native" and ("NUMBA_CPU_NAME" not in environ and "NUMBA_CPU_FEATURES" not in environ):
-        environ["NUMBA_CPU_NAME"] = name
-    if features is not None and "NUMBA_CPU_FEATURES" not in environ:
-        environ["NUMBA_CPU_FEATURES"] = features
+    if not users_own:
+        if requested != "native":
+            environ["NUMBA_CPU_NAME"] = name
+        if features is not None:
+            environ["NUMBA_CPU_FEATURES"] = features
     options = (PREDICATE_TAIL,) if isa == "avx512" else ()
     return Target(isa, requested, name, features, options)

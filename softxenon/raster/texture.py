@@ -33,7 +33,7 @@ from collections import namedtuple
 import numpy as np
 
 from softxenon.raster.conventions import FILTER_CODES, FILTER_LINEAR, FILTER_NEAREST
-from softxenon.raster.jit import bits_float32, float32_bits, njit, shader_function
+from softxenon.raster.jit import bits_float32, float32_bits, shader_function
 
 Texture = namedtuple("Texture", ["texels", "offsets", "widths", "heights", "filter"])
 
