@@ -219,15 +219,19 @@ def time_first_frame() -> dict:
         return dict(seconds=seconds, message=proc.stderr.strip())
 
 
-# The viewer's start without a window: its warm-up, its first frame, then the rest
+# The viewer's start without a window: its warm-up (the OBJ loader first), the scene read
+# once the loader is ready, its first frame, then the rest
 _COLD_CHILD = """
 from softxenon.render import Renderer, switchable_programs
-from softxenon.scene import load_scene_or_obj, prepare
-scene = load_scene_or_obj(None).with_options(size=(64, 48), shading="phong")
+from softxenon.scene import load_scene_or_obj, planned_draws, prepare, scene_outline
+outline = scene_outline(None)
 renderer = Renderer()
+plans = planned_draws(outline)
+wanted = switchable_programs("phong", plans)
+renderer.warm_up(wanted, plans, loader=True)
+renderer.wait_for_loader()
+scene = load_scene_or_obj(None).with_options(size=(64, 48), shading="phong")
 draws = prepare(scene, renderer.resources)
-wanted = switchable_programs(scene.shading, draws)
-renderer.warm_up(wanted, draws)
 renderer.render(scene, draws=draws)
 print("first frame", flush=True)
 for w in renderer.warmups:

@@ -42,7 +42,7 @@ def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, 
     return keys[:n].view(np.float32), indices, generated
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _corner_rows(positions, texcoords, normals, colors, corner_v, corner_vt, corner_vn,
                  triangles, tri_face, face_starts, face_counts, smooth, keys, slots, recent,
                  indices, k, n, generated):

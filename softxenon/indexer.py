@@ -59,7 +59,7 @@ def grown(keys: np.ndarray, slots: np.ndarray, n: int):
     return bigger, slots
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rebuild(keys, slots, n):
     """Put rows 0 .. n - 1 of ``keys`` into the empty ``slots``."""
     mask = slots.size - 1
@@ -100,7 +100,7 @@ def find_or_add(keys, slots, n, row):
         slot = (slot + 1) & mask
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _index_rows(bits, keys, slots, indices, r, n):
     """Index rows r .. of ``bits`` until the table is full: returns (next row, n)."""
     while r < bits.shape[0] and has_room(keys, slots, n):

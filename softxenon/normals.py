@@ -146,7 +146,7 @@ def smooth_normals(positions: np.ndarray, corner_v: np.ndarray, triangles: np.nd
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _add_cross_products(positions, corner_v, triangles, out):
     for t in range(triangles.shape[0]):
         a, b, c = corner_v[triangles[t, 0]], corner_v[triangles[t, 1]], corner_v[triangles[t, 2]]

@@ -93,9 +93,17 @@ def _read_bytes(path: pathlib.Path) -> np.ndarray:
     if size > MAX_FILE_BYTES:
         raise ObjError(path, None, f"file is too large ({size / 2**20:.0f} MiB; the limit is "
                                    f"{MAX_FILE_BYTES / 2**20:.0f} MiB, softxenon.obj.MAX_FILE_BYTES)")
-    try:
-        with open(path, "rb") as f:
+    with open_file(path) as f:
+        try:
             return np.fromfile(f, np.uint8)
+        except OSError as exc:
+            raise ObjError(path, None, f"cannot read: {exc.strerror or exc}") from None
+
+
+def open_file(path: pathlib.Path):
+    """The file, opened for reading its bytes.  ObjError saying why it cannot be."""
+    try:
+        return open(path, "rb")
     except FileNotFoundError:
         raise ObjError(path, None, "no such file") from None
     except IsADirectoryError:
@@ -160,8 +168,35 @@ def load_obj(path) -> Mesh:
     A load that takes long shows its progress (softxenon.progress)."""
     path = pathlib.Path(path)
     with progress.task(f"loading {path.name}") as tell:
+        tell(0.0)
         found = _records_of_bytes(_read_bytes(path), path, lambda f: tell(0.7 * f))
         return _mesh(*found, path.parent, tell)
+
+
+# Every path of a load through the compiled kernels: corners with and without vt and vn
+# (smooth normals), a convex quad (a fan), a concave pentagon (ear clipping), and more
+# distinct corners than positions (the vertex table grows).
+_WARM_UP_OBJ = "".join(
+    ["v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.2 0\nvn 0 0 1\n"]
+    + [f"vt {k / 32} 0\n" for k in range(32)]
+    + [f"f 1/{k + 1}/1 2/{k + 2}/1 3/{k + 3}/1\n" for k in range(30)]
+    + ["f 1 2 3 4\nf 1//1 2//1 3//1 5//1 4//1\nf 1/1 3/2 4/3\n"])
+
+
+def compile_loader() -> None:
+    """Compile the loader's kernels (or load them from numba's disk cache) by loading a
+    small OBJ file that runs each of them, as load_obj reads files (a writable array of
+    bytes: a read-only one is another type to numba); softxenon.warmup does this in a
+    worker process."""
+    global _compiling_said
+    _compiling_said = True  # the warm-up says what it compiles
+    data = np.frombuffer(bytearray(_WARM_UP_OBJ.encode()), np.uint8)
+    _mesh(*_records_of_bytes(data, pathlib.Path("<warm-up>"), lambda f: None), ".")
+
+
+def loader_on_disk() -> bool:
+    """Whether a load finds the loader's machine code in numba's disk cache."""
+    return not JIT_ENABLED or objscan.on_disk()
 
 
 # Non-finite and huge coordinates are loaded and reported (Mesh.warnings); numpy's own
@@ -219,7 +254,7 @@ _compiling_said = False
 def _scan(body: memoryview, path, tell=None):
     """The compiled path: (Records, Geometry, Source), or None where it gives up."""
     global _compiling_said
-    if not _compiling_said and not objscan.on_disk():  # say so instead of looking hung
+    if not _compiling_said and not loader_on_disk():  # say so instead of looking hung
         print("softxenon: compiling the OBJ loader (first run only; about 10 s)...",
               file=sys.stderr, flush=True)
     _compiling_said = True

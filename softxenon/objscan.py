@@ -244,7 +244,7 @@ def _corner(data, k, before_v, before_vt, before_vn):
     return -2, -1, -1, k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _fill(data, at, positions, colors, v_lines, texcoords, vt_lines, normals, vn_lines,
           face_counts, face_lines, corner_v, corner_vt, corner_vn, other, text, targets,
           counters, values, spans, pause_at):

@@ -16,6 +16,14 @@ from contextlib import contextmanager
 
 DELAY = 1.0  # seconds before a task's line first appears
 _stream = None  # where lines go: set by show_on_terminal, None to print nothing
+_listener = None  # told of every tell as well: set by listen
+
+
+def listen(callback=None):
+    """From now on, also call ``callback(label, fraction)`` at every tell, at once and
+    from the thread doing the work (the viewer shows it in its window); None stops."""
+    global _listener
+    _listener = callback
 
 
 def show_on_terminal(enabled: bool = True, stream=None):
@@ -29,9 +37,11 @@ def show_on_terminal(enabled: bool = True, stream=None):
 @contextmanager
 def task(label: str):
     """Yield ``tell(fraction)`` for the work in the with-block (fraction 0 to 1)."""
-    stream, start, shown = _stream, time.perf_counter(), [0]
+    stream, listener, start, shown = _stream, _listener, time.perf_counter(), [0]
 
     def tell(fraction: float):
+        if listener is not None:
+            listener(label, fraction)
         if stream is None or time.perf_counter() - start < DELAY:
             return
         line = f"softxenon: {label}: {100 * min(max(fraction, 0.0), 1.0):3.0f}%"

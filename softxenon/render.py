@@ -32,15 +32,20 @@ class Renderer:
         self.warmups = []      # softxenon.warmup.Warmup: programs compiling for this renderer
         self._checked = set()  # (program name, filter) of the kernels known to be there
 
-    def warm_up(self, program_list, draws) -> list[str]:
+    def warm_up(self, program_list, draws, loader: bool = False) -> list[str]:
         """Start compiling, in worker processes, what drawing ``draws`` with each of
         ``program_list`` (in this order) needs and the disk cache does not hold
-        (softxenon.warmup), and say so; returns the names of the programs being compiled.
-        A frame with one of them waits for it; the viewer asks :meth:`ready` first."""
+        (softxenon.warmup), and say so; with ``loader``, the OBJ loader's kernels first
+        (:meth:`wait_for_loader`).  ``draws`` need only their ``filter`` and ``unlit``
+        (scenes.planned_draws: before the meshes are read).  Returns the names of the
+        programs being compiled.  A frame with one of them waits for it; the viewer asks
+        :meth:`ready` first."""
         if not programs.JIT_ENABLED:
             return []
         tried = {job for w in self.warmups for job in w.jobs}  # under way, done, or failed
-        jobs = [job for job in warmup.needed_jobs(list(program_list), draws) if job not in tried]
+        jobs = warmup.loader_jobs() if loader else []
+        jobs += [job for job in warmup.needed_jobs(list(program_list), draws) if job not in tried]
+        jobs = [job for job in jobs if job not in tried]
         if not jobs:
             return []
         try:
@@ -49,12 +54,22 @@ class Renderer:
             print(f"softxenon: warning: cannot compile in the background ({exc})", file=sys.stderr)
             return []
         self.warmups.append(w)
-        names = list(dict.fromkeys(name for name, _ in jobs))
+        names = list(dict.fromkeys(name for name, _ in jobs if (name, _) != warmup.LOADER))
         listed = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
-        print(f"softxenon: compiling the {listed} shader program{'s' if len(names) > 1 else ''} in "
-              f"{w.workers} process{'es' if w.workers > 1 else ''} (first run only; tens of seconds)...",
-              file=sys.stderr, flush=True)
+        what = [f"the {listed} shader program{'s' if len(names) > 1 else ''}"] if names else []
+        what = (["the OBJ loader"] if warmup.LOADER in jobs else []) + what
+        print(f"softxenon: compiling {' and '.join(what)} in {w.workers} process{'es' if w.workers > 1 else ''} "
+              "(first run only; tens of seconds)...", file=sys.stderr, flush=True)
         return names
+
+    def wait_for_loader(self) -> None:
+        """Until the OBJ loader a warm-up compiles is ready (at once if none does)."""
+        for w in self.warmups:
+            w.wait([warmup.LOADER[0]])
+
+    def compiling_loader(self) -> bool:
+        """Whether a warm-up is still compiling the OBJ loader."""
+        return any(w.pending(warmup.LOADER[0]) for w in self.warmups)
 
     def ready(self, program: ShaderProgram, draws) -> bool:
         """Whether a frame of ``draws`` with ``program`` can be drawn without waiting for

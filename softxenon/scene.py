@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections import namedtuple
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -282,6 +283,26 @@ def load_scene(path) -> Scene:
     return scene
 
 
+def scene_outline(path=None) -> Scene:
+    """The scene ``path`` names (as load_scene_or_obj), without reading its meshes: what
+    the viewer knows before it loads them.  For an OBJ file, after checking that it can
+    be read, a one-object scene whose camera does not frame the model yet."""
+    from softxenon.obj import open_file
+
+    path = Path(path) if path is not None else None
+    if path is None or path.suffix.lower() != ".obj":
+        return load_scene_or_obj(path)
+    open_file(path).close()
+    return Scene(path=path.resolve(), objects=[SceneObject(name=path.stem, mesh=path.resolve())])
+
+
+def planned_draws(scene: Scene) -> list:
+    """What compiling for a scene's draws needs to know of them before its meshes are
+    read: each object's texture filter, and the light marker's (unlit)."""
+    plans = [PlannedDraw(o.filter, False) for o in scene.objects]
+    return plans + ([PlannedDraw(MARKER_FILTER, True)] if scene.light.marker is not None else [])
+
+
 def scene_from_obj(path, mesh=None) -> Scene:
     """A one-model scene: the camera frames the model's bounding sphere, and the light
     sits above and beside the camera."""
@@ -340,6 +361,10 @@ class Draw:
     filter: str            # "nearest" | "linear" | "mipmap"
     unlit: bool = False    # the light's marker: drawn in ``colour``, no lighting
     colour: tuple = (1.0, 1.0, 1.0)
+
+
+PlannedDraw = namedtuple("PlannedDraw", "filter unlit")  # planned_draws: a Draw's filter and unlit
+MARKER_FILTER = "nearest"  # the light marker's texture filter (it has no texture)
 
 
 def file_stamp(path) -> tuple | None:
@@ -451,7 +476,7 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
         draws.append(Draw(
             name="light", vertices=mesh.vertices, indices=mesh.indices,
             model=transforms.translate(scene.light.position), material=MaterialParams(),
-            texture=cache.texture(None), filter="nearest", unlit=True,
+            texture=cache.texture(None), filter=MARKER_FILTER, unlit=True,
             colour=tuple(scene.light.diffuse),
         ))
     return draws

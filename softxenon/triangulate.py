@@ -153,7 +153,7 @@ def triangulate(positions: np.ndarray, corner_v: np.ndarray, counts: np.ndarray)
     return triangles, tri_face, concave
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _triangulate(positions, corner_v, counts, triangles, tri_face):
     largest = 0
     for f in range(counts.size):

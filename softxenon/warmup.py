@@ -8,19 +8,21 @@ compiles run in worker processes, one per core, which write numba's disk cache; 
 process that draws then loads the machine code from there.  Not in a thread: numba's
 compiler is Python and would hold the GIL most of the time, starving the viewer's loop.
 
-A job is one program and one filter, e.g. ``("phong", "mipmap")``; a worker takes the
-next job as soon as it has finished one.  The first job also draws a triangle through
-the whole pipeline, so that its own stages (clip, setup, the visibility pass, the
-read-backs) are compiled, once; the others compile only their program's kernels
-(:meth:`Pipeline.compile`).  Once a worker has done a job, the thread here that fed it
+A job is one program and one filter, e.g. ``("phong", "mipmap")``, or :data:`LOADER`, the
+OBJ loader's kernels (softxenon.obj.compile_loader), which the viewer puts first so that
+its meshes are read while the programs compile; a worker takes the next job as soon as it
+has finished one.  The first program job also draws a triangle through the whole
+pipeline, so that its own stages (clip, setup, the visibility pass, the read-backs) are
+compiled, once; the others compile only their program's kernels (:meth:`Pipeline.compile`).  Once a worker has done a job, the thread here that fed it
 runs the same job again, which now loads the machine code from the disk cache (quick, and
-the viewer's frames go on meanwhile); then the job counts as finished.
+the viewer's frames go on meanwhile); then the job counts as finished.  (Not the loader's:
+the load that waits for it loads its machine code.)
 Only the built-in programs go to workers, which import them by name: any other is
 compiled where it is first drawn, as before.
 
 A worker on its own (the job lines it reads on stdin; "done" or "error: ..." after each):
 
-    echo "draw phong mipmap" | python -m softxenon.warmup
+    printf 'loader\ndraw phong mipmap\n' | python -m softxenon.warmup
 """
 
 from __future__ import annotations
@@ -38,6 +40,13 @@ from softxenon.raster import program as programs
 from softxenon.shaders import GOURAUD, PHONG, UNLIT
 
 BUILTIN = {p.name: p for p in (PHONG, GOURAUD, UNLIT)}  # what a worker finds by name
+LOADER = ("loader", "")  # the job that compiles the OBJ loader's kernels
+
+
+def loader_jobs() -> list[tuple[str, str]]:
+    """[LOADER] if the disk cache does not hold the loader's machine code, else []."""
+    from softxenon.obj import loader_on_disk
+    return [] if loader_on_disk() else [LOADER]
 
 
 def _texture(filter: str):
@@ -96,12 +105,16 @@ def compile_program(program, filter: str, draw: bool = False) -> None:
 
 
 def _worker() -> int:
-    """Jobs from stdin, one a line ("phong mipmap", or "draw phong mipmap"), until it
-    closes; one line on stdout after each: "done", or "error: what went wrong"."""
+    """Jobs from stdin, one a line ("phong mipmap", "draw phong mipmap" or "loader"),
+    until it closes; one line on stdout after each: "done", or "error: what went wrong"."""
     for line in sys.stdin:
         words = line.split()
         try:
-            compile_program(BUILTIN[words[-2]], words[-1], draw=words[0] == "draw")
+            if words == [LOADER[0]]:
+                from softxenon.obj import compile_loader
+                compile_loader()
+            else:
+                compile_program(BUILTIN[words[-2]], words[-1], draw=words[0] == "draw")
             print("done", flush=True)
         except Exception as exc:  # noqa: BLE001 - reported; the parent compiles it itself
             print(f"error: {type(exc).__name__}: {exc}".replace("\n", " "), flush=True)
@@ -131,7 +144,10 @@ class Warmup:
         self._left = {}  # program name -> its jobs not finished
         for name, _ in jobs:
             self._left[name] = self._left.get(name, 0) + 1
-        self._stages_left = bool(jobs)  # the first job, which also does the pipeline's stages
+        programs_jobs = [job for job in jobs if job != LOADER]
+        # the first program job, which also does the pipeline's stages
+        self._draw_job = programs_jobs[0] if programs_jobs else None
+        self._stages_left = self._draw_job is not None
         self._changed = threading.Condition()
         self._workers, self._feeders = [], []
         self._closing = False
@@ -157,7 +173,8 @@ class Warmup:
             return self._pending(name)
 
     def _pending(self, name):
-        return name in self._left and (self._left[name] > 0 or self._stages_left)
+        stages = self._stages_left and name != LOADER[0]
+        return name in self._left and (self._left[name] > 0 or stages)
 
     def wait(self, names) -> None:
         """Until none of these programs is pending."""
@@ -184,26 +201,27 @@ class Warmup:
             with self._changed:
                 if not self._todo:
                     break
-                draw = len(self._todo) == len(self.jobs)  # the very first job
                 name, filter = self._todo.pop(0)
+                draw = (name, filter) == self._draw_job
             reply = ""
             if alive:
                 try:
-                    proc.stdin.write(f"{'draw ' if draw else ''}{name} {filter}\n")
+                    proc.stdin.write(f"{'draw ' if draw else ''}{name} {filter}".strip() + "\n")
                     proc.stdin.flush()
                     reply = proc.stdout.readline().strip()
                 except (OSError, ValueError):  # the worker is gone (killed by close())
                     pass
                 alive = bool(reply)
-            if reply == "done":
+            if reply == "done" and (name, filter) != LOADER:
                 try:  # the same calls here load what the worker compiled (tens of ms), off the
                     compile_program(BUILTIN[name], filter, draw)  # caller's thread: frames go on
                 except Exception as exc:  # noqa: BLE001 - then the frame that needs it compiles it
                     reply = f"error: {type(exc).__name__}: {exc}"
             if reply != "done" and not self._closing:
                 why = reply.removeprefix("error: ") or "the worker stopped"
-                print(f"softxenon: warning: compiling {name} for {filter} textures in the background failed "
-                      f"({why}); it is compiled when first drawn", file=sys.stderr, flush=True)
+                what = "the OBJ loader" if (name, filter) == LOADER else f"{name} for {filter} textures"
+                print(f"softxenon: warning: compiling {what} in the background failed ({why}); "
+                      "it is compiled where first used", file=sys.stderr, flush=True)
             with self._changed:
                 self._left[name] -= 1
                 self._stages_left = self._stages_left and not draw

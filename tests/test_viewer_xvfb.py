@@ -15,6 +15,7 @@ reads zeros, hence GL_BACK before swapping.
 import hashlib
 import json
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -157,7 +158,7 @@ class Viewer:
         while time.monotonic() < deadline:
             assert self.proc.poll() is None, f"viewer exited: {self.stderr()}"
             d = self.read()
-            if d is not None and (not seen or brief(seen[-1]) != brief(d)):
+            if d is not None and (not seen or brief(seen[-1]) != brief(d) or seen[-1]["loading"] != d["loading"]):
                 seen.append(d)
                 if predicate(d):
                     return seen
@@ -279,9 +280,9 @@ def test_viewer_end_to_end(xvfb, tmp_path):
 @pytest.mark.slow
 def test_cold_start_stays_live_while_the_programs_compile(xvfb, tmp_path):
     """From an empty kernel cache (a private one), the programs compile in worker
-    processes (softxenon.warmup) while the window stays live: a dark frame saying
-    "compiling Phong...", redrawn as the seconds go by, then Phong as soon as it is
-    ready.  F pressed then, with Gouraud still compiling, keeps Phong frames coming
+    processes (softxenon.warmup) while the window stays live: first a frame saying that
+    the OBJ loader compiles, then (the scene read) a dark frame saying "compiling
+    Phong...", each redrawn as the seconds go by, then Phong as soon as it is ready.  F pressed then, with Gouraud still compiling, keeps Phong frames coming
     (--continuous: the frame numbers go on), saying "compiling Gouraud...", until
     Gouraud is ready and the frames switch to it.  Only generous time-outs: a cold start
     takes 15-40 s here."""
@@ -290,7 +291,11 @@ def test_cold_start_stays_live_while_the_programs_compile(xvfb, tmp_path):
                env=dict(SOFTXENON_CACHE_DIR=str(cache / "kernels"), NUMBA_CACHE_DIR=str(cache / "numba")))
     try:
         seen = v.watch(lambda d: d["shading"] == "phong", timeout=300)
-        waiting, first = seen[:-1], seen[-1]
+        loading = [d for d in seen if d["loading"] is not None]
+        assert loading == seen[:len(loading)] and all(d["state"] is None for d in loading)
+        compiling_loader = [d["loading"] for d in loading if "compiling the OBJ loader... " in d["loading"]]
+        assert len(set(compiling_loader)) >= 2, "the window was not redrawn while the loader compiled"
+        waiting, first = seen[len(loading):-1], seen[-1]
         assert waiting and all(d["shading"] is None and d["number"] == 0 for d in waiting)
         assert all(d["compiling"].startswith("compiling Phong... ") for d in waiting)
         assert len({d["compiling"] for d in waiting}) >= 2, "the readout was not redrawn while compiling"
@@ -310,7 +315,31 @@ def test_cold_start_stays_live_while_the_programs_compile(xvfb, tmp_path):
 
         v.xdotool("key", "Escape")
         assert v.proc.wait(20) == 0
-        assert "compiling the phong, unlit and gouraud shader programs in" in v.stderr()
+        assert "compiling the OBJ loader and the phong, unlit and gouraud shader programs in" in v.stderr()
+        assert "compiling the OBJ loader (first run only" not in v.stderr()  # the viewer's own: it waited
+    finally:
+        v.close()
+
+
+@pytest.mark.xvfb
+@pytest.mark.slow
+def test_a_big_model_opens_the_window_first_and_shows_its_loading(xvfb, tmp_path):
+    """``softxenon view big.obj`` (250k triangles, 26 MB): the window opens before the
+    model is read, says how far the load got ("loading big.obj: 0%", ...), then shows
+    the model; the window stays the one it opened with."""
+    from softxenon.loadbench import write_sphere_obj
+    from softxenon.render import render
+    render(None, size=(32, 24))  # the loader and the programs from the disk cache
+    path = write_sphere_obj(tmp_path / "big.obj", 500, 250, "triangles")
+    v = Viewer(xvfb, tmp_path, str(path), "--size", "160x120")
+    try:
+        seen = v.watch(lambda d: d["shading"] == "phong", timeout=120)
+        loading = [d["loading"] for d in seen if d["loading"] is not None]
+        assert any(re.fullmatch(r"softxenon: loading big\.obj: \d+%", text) for text in loading), loading
+        assert all(d["window"].shape == (120, 160, 3) for d in seen)
+        assert seen[-1]["frame"].any() and seen[-1]["state"]["width"] == 160
+        v.xdotool("key", "Escape")
+        assert v.proc.wait(20) == 0
     finally:
         v.close()
 

@@ -63,7 +63,7 @@ def test_a_failed_job_counts_as_done_with_a_warning(capsys):
         w.close()
     err = capsys.readouterr().err
     assert "compiling no_such_program for linear textures in the background failed (KeyError" in err
-    assert "compiled when first drawn" in err
+    assert "compiled where first used" in err
 
 
 def test_worker_env_finds_this_softxenon(monkeypatch):

@@ -8,6 +8,8 @@ a copy and shows it while this thread goes on to the next frame.  When nothing c
 nothing is re-rendered (``--continuous`` renders every frame anyway, e.g. to measure the
 frame rate).
 
+The window opens at once: the scene's meshes are read in a thread while it shows how
+far the load got (on a first run, after a worker process has compiled the OBJ loader).
 No frame waits for numba: the shader programs the viewer can switch to are compiled in
 worker processes from the start (softxenon.warmup, an empty kernel cache only).  Until a
 shading's programs are ready, the frames keep the shading they have, or are a dark frame
@@ -28,6 +30,7 @@ import hashlib
 import json
 import os
 import sys
+import threading
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -61,28 +64,37 @@ def configure(parser):
 
 
 class _Events:
-    """Routes the window's translated events into the state."""
+    """Routes the window's translated events into the state (none while the scene
+    loads: there is no state yet, and Escape then only asks to quit)."""
 
-    def __init__(self, state):
+    def __init__(self, state=None):
         self.state = state
+        self.quit = False
 
     def key(self, name, pressed):
+        if self.state is None:
+            self.quit = self.quit or (pressed and name == "ESCAPE")
+            return
         (controls.key_down if pressed else controls.key_up)(self.state, name)
 
     def scroll(self, dy):
-        controls.scroll(self.state, dy)
+        if self.state is not None:
+            controls.scroll(self.state, dy)
 
     def cursor(self, dx, dy):
-        controls.mouse_move(self.state, dx, dy)
+        if self.state is not None:
+            controls.mouse_move(self.state, dx, dy)
 
     def button(self, name, pressed):
-        controls.mouse_button(self.state, name, pressed)
+        if self.state is not None:
+            controls.mouse_button(self.state, name, pressed)
 
     def resize(self, w, h):
-        controls.resize(self.state, w, h)
+        if self.state is not None:
+            controls.resize(self.state, w, h)
 
     def focus(self, focused):
-        if not focused:
+        if not focused and self.state is not None:
             controls.focus_lost(self.state)
 
 
@@ -121,15 +133,17 @@ def _rgb(frame) -> np.ndarray:
     return np.ascontiguousarray(top_down(frame))
 
 
-def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling):
+def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling, loading=None):
     frame, shown = _rgb(frame), _rgb(shown)
     stem = str(path.with_suffix(""))
     save_png(frame, stem + ".frame.png")
     save_png(shown, stem + ".shown.png")
     if window is not None:
         save_png(window, stem + ".window.png")
-    d = {"frame": number, "fps": fps, "state": state.to_dict(), "scene": str(scene.path) if scene.path else None,
+    d = {"frame": number, "fps": fps, "state": state.to_dict() if state is not None else None,
+         "scene": str(scene.path) if scene is not None and scene.path else None,
          "shading": shading, "compiling": compiling,  # the frame's shading (None: none ready yet)
+         "loading": loading,  # while the scene loads (no state yet): what the window says
          "sha256": {"frame": _sha(frame), "shown": _sha(shown), "window": _sha(window) if window is not None else None}}
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(d))
@@ -148,8 +162,8 @@ def _screenshot(frame, directory) -> Path:
     return save_png(frame, path)
 
 
-def _splash(state, text):
-    frame = np.zeros((max(state.height, 1), max(state.width, 1), 3), np.uint8)
+def _splash(width, height, text):
+    frame = np.zeros((max(height, 1), max(width, 1), 3), np.uint8)
     overlay.blend(frame, overlay.text_patch(text), 6, 6)
     return frame
 
@@ -161,12 +175,12 @@ def _dark(height, width):
 
 
 def run(args) -> int:
-    from softxenon.commands import scene_from_args
     from softxenon.errors import SoftxenonError
+    from softxenon.render import Renderer, switchable_programs
+    from softxenon.scene import planned_draws, scene_outline
     from softxenon.viewer.window import Window
 
-    scene = scene_from_args(args)
-    state = controls.from_scene(scene, speed=args.speed)
+    outline = scene_outline(args.scene).with_options(size=args.size, shading=args.shading)
     if args.frames is not None and args.frames < 1:
         raise SoftxenonError("--frames must be at least 1")
     if not Path(args.screenshot_dir).is_dir():
@@ -174,34 +188,75 @@ def run(args) -> int:
     hook = os.environ.get(STATE_FILE_ENV)
     hook = Path(hook) if hook else None
 
-    events = _Events(state)
-    window = Window(state.width, state.height, "softxenon", events)
-    try:
-        return _loop(args, scene, state, window, hook)
-    finally:
-        window.close()
-
-
-def _loop(args, scene, state, window, hook) -> int:
-    from softxenon.render import Renderer, switchable_programs
-    from softxenon.scene import prepare
-
-    print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
-          file=sys.stderr, flush=True)
-    controls.resize(state, *window.framebuffer_size())
-    window.show(gl_rows(_splash(state, "softxenon: loading the scene...")))
-    window.poll()
-
+    events = _Events()
+    window = Window(*outline.size, "softxenon", events)
     renderer = Renderer()
-    draws = prepare(scene, renderer.resources)
-    # compiled in the background (softxenon.warmup): the first frame's programs first,
-    # then the other shading's, so that F finds it ready or nearly
-    renderer.warm_up(switchable_programs(state.shading, draws), draws)
     try:
+        print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
+              file=sys.stderr, flush=True)
+        # compiled in the background (softxenon.warmup): the OBJ loader, the first frame's
+        # programs, then the other shading's, so that F finds it ready or nearly
+        plans = planned_draws(outline)
+        renderer.warm_up(switchable_programs(outline.shading, plans), plans, loader=True)
+        loaded = _load(args, renderer, window, events, hook)
+        if loaded is None:
+            return 0  # closed while loading
+        scene, draws = loaded
+        state = events.state = controls.from_scene(scene, speed=args.speed)
+        controls.resize(state, *window.framebuffer_size())
         return _frames(args, scene, state, window, hook, renderer, draws)
     finally:
         for w in renderer.warmups:
             w.close()  # quitting early: stop compiling
+        window.close()
+
+
+def _load(args, renderer, window, events, hook):
+    """(scene, draws): the scene's meshes and textures read in a thread (the loader's
+    kernels release the GIL) while this thread keeps the window responsive and shows how
+    far the load got; None if the window is closed first."""
+    from softxenon import progress
+    from softxenon.scene import load_scene_or_obj, prepare
+
+    result, told = {}, {}
+
+    def load():
+        try:
+            renderer.wait_for_loader()
+            scene = load_scene_or_obj(args.scene).with_options(size=args.size, shading=args.shading)
+            result["loaded"] = scene, prepare(scene, renderer.resources)
+        except BaseException as exc:  # noqa: BLE001 - raised again in the window's thread
+            result["error"] = exc
+
+    progress.listen(lambda label, fraction: told.update(now=(label, fraction)))
+    thread = threading.Thread(target=load, name="softxenon-load", daemon=True)
+    start, shown = time.perf_counter(), None
+    thread.start()
+    try:
+        while thread.is_alive():
+            if window.should_close() or events.quit:
+                return None
+            if renderer.compiling_loader():
+                text = f"softxenon: compiling the OBJ loader... {time.perf_counter() - start:.0f} s"
+            elif "now" in told:
+                label, fraction = told["now"]
+                text = f"softxenon: {label}: {100 * fraction:.0f}%"
+            else:
+                text = "softxenon: loading the scene..."
+            picture = (text, window.framebuffer_size())
+            if picture != shown:
+                frame = gl_rows(_splash(*picture[1], text))
+                pixels = window.show(frame, readback=hook is not None)
+                if hook is not None:
+                    _dump(hook, None, frame, frame, pixels, 0, None, None, None, None, loading=text)
+                shown = picture
+            window.poll(0.05)
+    finally:
+        progress.listen(None)
+    thread.join()
+    if "error" in result:
+        raise result["error"]
+    return result["loaded"]
 
 
 def _frames(args, scene, state, window, hook, renderer, draws) -> int:
