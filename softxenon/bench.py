@@ -28,7 +28,8 @@ Outside the table (selected by ``--case`` like the rest):
 
 ``viewer``
     the viewer's frame rate on the bundled Xenon scene, blit included: a fresh
-    ``softxenon view --continuous --frames 300`` with Phong, then with Gouraud, and the
+    ``softxenon view --continuous --frames 300`` with Phong, then with Gouraud (both at
+    the scene's 800x600), then Phong at 1280x720, and the
     mean fps it prints when it closes (its first frame, which loads the kernels, is not
     counted).  It needs an X display: ``$DISPLAY``, or else a private Xvfb that the bench
     starts for the measurement and stops afterwards; with neither it says so and skips.
@@ -295,6 +296,8 @@ def peak_memory(which: str, size, triangles: int = 1_000_000) -> dict:
 
 
 VIEWER_FRAMES = 300  # frames per viewer run (about 3-6 s at the frame rates seen here)
+# (the JSON key, shading, window size: None for the scene's, 800x600)
+VIEWER_RUNS = (("phong", "phong", None), ("gouraud", "gouraud", None), ("phong_1280x720", "phong", "1280x720"))
 # the line `softxenon view` prints on exit (viewer/app.py)
 _VIEWER_SUMMARY = re.compile(r"(\d+) frames rendered, ([0-9.]+) fps \(\d+ ms per frame, last size (\d+x\d+), (\w+)\)")
 
@@ -317,7 +320,7 @@ def start_xvfb(*extra, attempts: int = 5):
     free = (n for n in range(90, 200)
             if not Path(f"/tmp/.X{n}-lock").exists() and not Path(f"/tmp/.X11-unix/X{n}").exists())
     for _, n in zip(range(attempts), free):  # another process may take the same number
-        proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "1024x768x24", "-nolisten", "tcp", *extra],
+        proc = subprocess.Popen([xvfb, f":{n}", "-screen", "0", "1920x1080x24", "-nolisten", "tcp", *extra],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 10.0
         while proc.poll() is None and time.monotonic() < deadline:
@@ -349,18 +352,19 @@ def time_viewer(frames: int = VIEWER_FRAMES) -> dict:
     try:
         out = dict(display=how)
         env = dict(os.environ, DISPLAY=display)
-        for shading in ("phong", "gouraud"):
-            cmd = _softxenon_cmd("view", "--continuous", "--frames", str(frames), "--shading", shading)
+        for key, shading, size in VIEWER_RUNS:
+            cmd = _softxenon_cmd("view", "--continuous", "--frames", str(frames), "--shading", shading,
+                                 *(["--size", size] if size else []))
             try:
                 proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
             except subprocess.TimeoutExpired:
-                out[shading] = dict(error="no exit within 300 s")
+                out[key] = dict(error="no exit within 300 s")
                 continue
             summary = parse_viewer_summary(proc.stderr)
             if proc.returncode != 0 or summary is None:
-                out[shading] = dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
+                out[key] = dict(error=(proc.stderr.strip() or f"exit status {proc.returncode}")[-500:])
             else:
-                out[shading] = summary
+                out[key] = summary
         return out
     finally:
         if xvfb is not None:
@@ -477,15 +481,15 @@ def format_viewer(v, cases) -> str:
                 f"`softxenon view --continuous --frames {VIEWER_FRAMES}` prints it")
     lines = [f"viewer, bundled Xenon scene, every frame rendered and shown ({v['display']}):"]
     gl = {r["name"]: r.get("gl_ms") for r in cases}
-    for shading in ("phong", "gouraud"):
-        e = v.get(shading)
+    for key, shading, size in VIEWER_RUNS:
+        e = v.get(key)
         if e is None:
             continue
         if "error" in e:
             lines.append(f"  {shading}: failed: {e['error']}")
             continue
         line = f"  {shading}: {e['fps']:.1f} fps ({e['frames']} frames at {e['size']}, blit included)"
-        if gl.get(f"xenon_{shading}"):
+        if size is None and gl.get(f"xenon_{shading}"):
             ms = gl[f"xenon_{shading}"]
             line += f"; llvmpipe draws this scene in {ms:.1f} ms ({1000.0 / ms:.0f} fps, without a window)"
         lines.append(line)
