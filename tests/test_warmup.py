@@ -32,6 +32,28 @@ def test_jobs_are_each_program_with_its_draws_filters_in_order(monkeypatch):
     assert warmup.needed_jobs([mine], draws) == []
 
 
+def test_the_jobs_planned_from_the_scene_file_are_those_its_draws_need(monkeypatch, tmp_path):
+    """The viewer starts its warm-up before reading any mesh (scene.planned_draws): the
+    jobs must be those of the draws prepare() then makes, for the bundled scene and for
+    an OBJ file; the loader's job comes first while its kernels are not on disk."""
+    from softxenon.render import switchable_programs
+    from softxenon.scene import planned_draws, prepare, scene_outline
+    monkeypatch.setattr(programs, "has_disk_cache", lambda module, texture=None: False)  # a cold cache
+    model = tmp_path / "tri.obj"
+    model.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    for path in (None, model):
+        outline = scene_outline(path)
+        plans, draws = planned_draws(outline), prepare(outline)
+        assert warmup.needed_jobs(switchable_programs("phong", plans), plans) == \
+            warmup.needed_jobs(switchable_programs("phong", draws), draws)
+    assert len(planned_draws(scene_outline(model))) == 1  # no light marker in a model's scene
+    from softxenon import obj
+    monkeypatch.setattr(obj, "loader_on_disk", lambda: False)
+    assert warmup.loader_jobs() == [warmup.LOADER]
+    monkeypatch.setattr(obj, "loader_on_disk", lambda: True)
+    assert warmup.loader_jobs() == []
+
+
 def test_compile_covers_what_a_draw_runs():
     """Pipeline.compile (what a worker's job runs) must compile exactly the kernels a draw
     then calls, else the frame compiles after all.  A program of its own name, so that its
