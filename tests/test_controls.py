@@ -133,15 +133,30 @@ def test_lighting_keys_select(key, component):
     assert s.selected == component  # the selection stays
 
 
+def tap(state, keys, arrow, times=1, seconds=0.1, steps=3):
+    """Hold ``keys``, tap ``arrow`` ``times`` times (each held ``seconds``, over ``steps``
+    frames, shorter than the repeat delay), let go of ``keys``."""
+    for k in keys:
+        c.key_down(state, k)
+    for _ in range(times):
+        c.key_down(state, arrow)
+        for _ in range(steps):
+            c.update(state, seconds / steps)
+        c.key_up(state, arrow)
+        c.update(state, 0.05)  # between taps
+    for k in keys:
+        c.key_up(state, k)
+
+
 @pytest.mark.parametrize("lighting_key,component", [("KP_1", "ambient"), ("KP_2", "diffuse"), ("KP_3", "specular")])
 @pytest.mark.parametrize("colour_key,channel", [("R", 0), ("G", 1), ("B", 2)])
 @pytest.mark.parametrize("arrow,sign", [("UP", 1), ("DOWN", -1)])
 def test_colour_values(lighting_key, component, colour_key, channel, arrow, sign):
-    """Lighting Key + Color Key + UP/DOWN: that channel of that LIGHT colour."""
+    """Lighting Key + Color Key + UP/DOWN: that channel of that LIGHT colour, one step a tap."""
     s = fresh(**{f"light_{comp}": (1.0, 1.0, 1.0) for comp in c.COMPONENTS})
-    hold(s, [lighting_key, colour_key, arrow])
+    tap(s, [lighting_key, colour_key], arrow)
     expected = [1.0, 1.0, 1.0]
-    expected[channel] += sign * c.COLOUR_RATE * DT
+    expected[channel] += sign * 0.05
     assert close(s.light_colour(component), expected)
     for other in c.COMPONENTS:
         if other != component:
@@ -153,11 +168,11 @@ def test_colour_values(lighting_key, component, colour_key, channel, arrow, sign
 @pytest.mark.parametrize("colour_key,channel", [("R", 0), ("G", 1), ("B", 2)])
 @pytest.mark.parametrize("arrow,sign", [("RIGHT", 1), ("LEFT", -1)])
 def test_coefficient_values(lighting_key, component, colour_key, channel, arrow, sign):
-    """Lighting Key + Color Key + RIGHT/LEFT: that channel of that material COEFFICIENT."""
+    """Lighting Key + Color Key + RIGHT/LEFT: that channel of that material COEFFICIENT, one step a tap."""
     s = fresh()
-    hold(s, [lighting_key, colour_key, arrow])
+    tap(s, [lighting_key, colour_key], arrow)
     expected = [0.0, 0.0, 0.0]
-    expected[channel] = sign * c.COEFFICIENT_RATE * DT
+    expected[channel] = sign * 0.02
     assert close(s.offset(component), expected)
     for other in c.COMPONENTS:
         if other != component:
@@ -165,27 +180,94 @@ def test_coefficient_values(lighting_key, component, colour_key, channel, arrow,
         assert s.light_colour(other) == (1.0, 1.0, 1.0)  # the light did not change
 
 
+# --- a tap is a step, a hold moves on (issue 20) ------------------------------------------
+
+def test_five_taps_are_five_steps():
+    # the issue's measurement: five taps of KP1 + R + Down from 1.00 (it moved to 0.97)
+    s = fresh()
+    tap(s, ["KP_1", "R"], "DOWN", times=5)
+    assert close(s.light_ambient, (0.75, 1.0, 1.0))
+    tap(s, ["KP_2", "B"], "RIGHT", times=5)
+    assert close(s.diffuse_offset, (0.0, 0.0, 0.10))
+    tap(s, ["KP_0"], "UP", times=5)
+    assert s.shininess_factor == pytest.approx(1.25 ** 5, rel=1e-12)
+    tap(s, ["KP_0"], "DOWN", times=2)
+    assert s.shininess_factor == pytest.approx(1.25 ** 3, rel=1e-12)
+
+
+@pytest.mark.parametrize("frames", [1, 2, 7, 30])
+def test_a_tap_is_one_step_at_any_frame_rate(frames):
+    # a tap of 0.3 s, shorter than the repeat delay, in any number of frames: one step
+    s = fresh()
+    tap(s, ["KP_3", "G"], "UP", seconds=0.3, steps=frames)
+    assert close(s.light_specular, (1.0, 1.05, 1.0))
+
+
+def test_a_tap_steps_before_any_frame():
+    s = fresh()
+    c.key_down(s, "KP_1")
+    c.key_down(s, "R")
+    c.key_down(s, "UP")  # no update() yet: the step is there at once
+    assert close(s.light_ambient, (1.05, 1.0, 1.0))
+
+
+def test_taps_respect_the_ranges():
+    s = fresh(light_ambient=(1.98, 0.03, 1.0), ambient_offset=(0.99, -0.99, 0.0))
+    tap(s, ["KP_1", "R"], "UP", times=3)
+    tap(s, ["KP_1", "G"], "DOWN", times=3)
+    assert close(s.light_ambient, (c.COLOUR_MAX, c.COLOUR_MIN, 1.0))
+    tap(s, ["KP_1", "R"], "RIGHT", times=3)
+    tap(s, ["KP_1", "G"], "LEFT", times=3)
+    assert close(s.ambient_offset, (1.0, -1.0, 0.0))
+    s = fresh(shininess_factor=c.SHININESS_MAX / 1.1)
+    tap(s, ["KP_0"], "UP", times=2)
+    assert s.shininess_factor == c.SHININESS_MAX
+
+
+def test_a_one_second_hold_moves_continuously():
+    # 1 s held, 60 frames: one step at once, nothing more until the repeat delay, then the
+    # rate: 1.00 - 0.05 - 0.7 * (1 - 0.35) = 0.495 (the issue measured 0.47 before taps stepped)
+    s = fresh()
+    for k in ("KP_1", "R", "DOWN"):
+        c.key_down(s, k)
+    seen = []
+    for _ in range(60):
+        c.update(s, 1.0 / 60)
+        seen.append(s.light_ambient[0])
+    assert seen[0] == pytest.approx(0.95) and seen[19] == pytest.approx(0.95)  # within the delay
+    assert all(b < a for a, b in zip(seen[21:], seen[22:]))  # then every frame moves it
+    assert seen[-1] == pytest.approx(1.0 - c.COLOUR_STEP - c.COLOUR_RATE * (1.0 - c.REPEAT_DELAY), abs=1e-9)
+    assert 0.4 < seen[-1] < 0.6  # about where a one-second hold took it before (0.50)
+
+
+def test_holds_move_as_far_at_any_frame_rate():
+    a, b = fresh(), fresh()
+    hold(a, ["KP_2", "G", "RIGHT"], seconds=1.0, steps=3)
+    hold(b, ["KP_2", "G", "RIGHT"], seconds=1.0, steps=100)
+    expected = c.COEFFICIENT_STEP + c.COEFFICIENT_RATE * (1.0 - c.REPEAT_DELAY)  # 0.5075
+    assert close(a.diffuse_offset, (0.0, expected, 0.0)) and close(b.diffuse_offset, (0.0, expected, 0.0))
+
+
 def test_selection_persists_between_chords():
     s = fresh()
     c.key_down(s, "KP_2")
     c.key_up(s, "KP_2")
-    hold(s, ["G", "UP"])
-    assert close(s.light_diffuse, (1.0, 1.0 + c.COLOUR_RATE * DT, 1.0))
+    tap(s, ["G"], "UP")
+    assert close(s.light_diffuse, (1.0, 1.05, 1.0))
 
 
 def test_arrows_without_colour_key_do_nothing():
     s = fresh()
     before = s.to_dict()
-    hold(s, ["KP_1", "UP", "RIGHT"])
+    hold(s, ["KP_1", "UP", "RIGHT"], seconds=1.0, steps=5)
     after = s.to_dict()
     assert {k: v for k, v in after.items() if k != "selected"} == {k: v for k, v in before.items() if k != "selected"}
 
 
 def test_two_colour_keys_change_both_channels():
     s = fresh()
-    hold(s, ["KP_3", "R", "B", "DOWN"])
-    d = c.COLOUR_RATE * DT
-    assert close(s.light_specular, (1.0 - d, 1.0, 1.0 - d))
+    tap(s, ["KP_3", "R", "B"], "DOWN")
+    assert close(s.light_specular, (0.95, 1.0, 0.95))
 
 
 def test_colour_and_coefficient_ranges():
@@ -206,11 +288,13 @@ def test_colour_and_coefficient_ranges():
 
 @pytest.mark.parametrize("key", ["KP_0", "0"])
 def test_shininess_up_and_down(key):
+    # held: one step (x1.25) at once, then SHININESS_DOUBLINGS per second past the delay
     s = fresh()
     hold(s, [key, "UP"], seconds=1.0, steps=4)
-    assert s.shininess_factor == pytest.approx(2.0 ** c.SHININESS_DOUBLINGS)
+    up = 1.25 * 2.0 ** (c.SHININESS_DOUBLINGS * (1.0 - c.REPEAT_DELAY))  # 1.96
+    assert s.shininess_factor == pytest.approx(up)
     hold(s, [key, "DOWN"], seconds=2.0, steps=7)
-    assert s.shininess_factor == pytest.approx(2.0 ** -c.SHININESS_DOUBLINGS)
+    assert s.shininess_factor == pytest.approx(up / 1.25 * 2.0 ** -(c.SHININESS_DOUBLINGS * (2.0 - c.REPEAT_DELAY)))
     assert s.light_ambient == (1.0, 1.0, 1.0) and s.ambient_offset == (0.0, 0.0, 0.0)
 
 
@@ -337,15 +421,15 @@ def test_apply_to_scene_updates_draws_in_place():
     c.apply_to_scene(s, scene, draws)
     assert lit.material == MaterialParams((0.1, 0.2, 0.3), (0.5,) * 3, (0.9,) * 3, 48.0)
     assert close(marker.model[:3, 3], (-3.0, 4.0, -1.0))
-    hold(s, ["KP_1", "R", "RIGHT"])
-    hold(s, ["KP_2", "DOWN", "G"])
+    tap(s, ["KP_1", "R"], "RIGHT", times=5)
+    tap(s, ["KP_2", "G"], "DOWN", times=2)
     hold(s, ["L"])
-    hold(s, ["KP_0", "UP"], seconds=1.0, steps=4)
+    tap(s, ["KP_0"], "UP", times=3)
     c.key_down(s, "F")
     c.resize(s, 100, 50)
     c.apply_to_scene(s, scene, draws)
     assert close(lit.material.ambient, (0.2, 0.2, 0.3))
-    assert lit.material.shininess == pytest.approx(96.0)
+    assert lit.material.shininess == pytest.approx(48.0 * 1.25 ** 3)  # 93.75
     assert lit.base_material.ambient == (0.1, 0.2, 0.3)
     assert close(marker.model[:3, 3], s.light_position) and s.light_position[0] > -3.0
     edited = lit.material
@@ -353,7 +437,7 @@ def test_apply_to_scene_updates_draws_in_place():
     assert lit.material is edited
     s.ambient_offset = (0.0, 0.0, 0.0)  # an edit undone: back to the object's own
     c.apply_to_scene(s, scene, draws)
-    assert lit.material.ambient == (0.1, 0.2, 0.3) and lit.material.shininess == pytest.approx(96.0)
+    assert lit.material.ambient == (0.1, 0.2, 0.3) and lit.material.shininess == pytest.approx(93.75)
     assert close(marker.colour, (1.0, 0.9, 1.0)) and scene.light.diffuse == marker.colour
     assert scene.shading == "gouraud" and scene.size == (100, 50)
     c.resize(s, 0, 0)
@@ -364,8 +448,9 @@ def test_apply_to_scene_updates_draws_in_place():
 def test_state_round_trips_through_json():
     import json
     s = fresh()
-    hold(s, ["KP_2", "R", "UP"])
+    tap(s, ["KP_2", "R"], "UP")
     c.key_down(s, "W")
+    c.key_down(s, "UP")  # held: its hold time goes along
     t = ViewerState.from_dict(json.loads(json.dumps(s.to_dict())))
     assert t == s
 

@@ -21,9 +21,9 @@ report does not name (marked * below):
     O / U            light up (+y) / down (-y)
     KP_1 KP_2 KP_3   select the ambient / diffuse / specular component   (* also 1 2 3)
     R G B (held)     pick the colour channel(s) the arrows change
-      + UP / DOWN    raise / lower that channel of the LIGHT's colour (0..2)
-      + RIGHT / LEFT raise / lower that channel of the MATERIAL coefficient (0..1)
-    KP_0 + UP / DOWN raise / lower shininess                              (* also 0)
+      + UP / DOWN    raise / lower that channel of the LIGHT's colour (0..2), 0.05 a tap
+      + RIGHT / LEFT raise / lower that channel of the MATERIAL coefficient (0..1), 0.02 a tap
+    KP_0 + UP / DOWN raise / lower shininess, x1.25 a tap                 (* also 0)
     * F              switch Phong / Gouraud
     * M              toggle mouse look (or hold the right mouse button)
     * H / F1         help overlay
@@ -33,6 +33,14 @@ report does not name (marked * below):
 The component keys select: the selection stays until another component key is pressed,
 so holding KP_1 while pressing R and UP (the report's chord) works, and so does pressing
 KP_1 once and then R + UP.
+
+A tap is a step: an arrow's key-down changes the value it edits by one visible step at
+once (a colour by 0.05, a coefficient by 0.02, shininess x1.25 or /1.25); held longer than
+REPEAT_DELAY (0.35 s), it then moves on continuously, like a key repeat, at rates that
+make a one-second hold move a colour or a coefficient by about 0.5 and shininess by about
+x2.  So a tap shorter than the delay is exactly one step, whatever the frame rate.  The
+arrow is the key that steps: hold the component and colour keys first (the report's
+chord reads in that order).  Camera and light keys move continuously from the first frame.
 
 Material edits apply to every object's material at once (the course edits one shared
 material set; a scene here gives each object its own): a coefficient edit is an OFFSET
@@ -59,9 +67,14 @@ MAX_DT = 0.5  # seconds: a longer frame (a stall) moves no further than this
 
 ZOOM_PER_NOTCH = 1.0       # degrees of fov per scroll notch (the course camera's)
 MOUSE_SENSITIVITY = 0.1    # degrees per pixel (the course camera's)
-COLOUR_RATE = 0.5          # colour units per second while held
-COEFFICIENT_RATE = 0.5     # coefficient units per second while held
-SHININESS_DOUBLINGS = 1.0  # shininess doubles (or halves) per second while held
+COLOUR_STEP = 0.05         # one tap of Up/Down: a light colour channel
+COEFFICIENT_STEP = 0.02    # one tap of Right/Left: a material coefficient channel
+SHININESS_STEP = 1.25      # one tap of Up/Down with shininess selected: x1.25 or /1.25
+REPEAT_DELAY = 0.35        # seconds an arrow is held before it moves continuously
+COLOUR_RATE = 0.7          # colour units per second, held past the delay
+COEFFICIENT_RATE = 0.75    # coefficient units per second, held past the delay
+SHININESS_DOUBLINGS = 1.0  # shininess doubles (or halves) per second, held past the delay
+ARROWS = {"UP": 1.0, "DOWN": -1.0, "RIGHT": 1.0, "LEFT": -1.0}  # the keys that edit values
 
 SELECT_KEYS = {"KP_1": "ambient", "KP_2": "diffuse", "KP_3": "specular", "KP_0": "shininess",
                "1": "ambient", "2": "diffuse", "3": "specular", "0": "shininess"}
@@ -80,9 +93,9 @@ HELP = [
     ("I K J L", "light -z/+z/-x/+x"),
     ("O U", "light up/down"),
     ("KP1 KP2 KP3", "select ambient/diffuse/specular (or 1 2 3)"),
-    ("R G B + Up/Down", "light colour channel"),
-    ("R G B + Right/Left", "material coefficient"),
-    ("KP0 + Up/Down", "shininess (or 0)"),
+    ("R G B + Up/Down", "light colour channel (0.05 a tap)"),
+    ("R G B + Right/Left", "material coefficient (0.02 a tap)"),
+    ("KP0 + Up/Down", "shininess (or 0; x1.25 a tap)"),
     ("F", "Phong / Gouraud"),
     ("P / F12", "screenshot PNG"),
     ("H / F1", "this help"),
@@ -124,6 +137,7 @@ class ViewerState:
     width: int = 800
     height: int = 600
     held: set = field(default_factory=set)
+    held_time: dict = field(default_factory=dict)  # arrow -> seconds it has been held
     mouse_look: bool = False        # toggled with M
     mouse_look_button: bool = False  # the right mouse button is down
     help_visible: bool = False
@@ -207,7 +221,10 @@ def key_down(state: ViewerState, key: str) -> None:
     """A key went down (not a repeat).  One-shot keys act now; the rest act in update()."""
     key = key.upper()
     state.held.add(key)
-    if key in SELECT_KEYS:
+    if key in ARROWS:
+        state.held_time[key] = 0.0
+        _edit(state, key, tap=True)
+    elif key in SELECT_KEYS:
         state.selected = SELECT_KEYS[key]
     elif key in SHADING_KEYS:
         state.shading = "gouraud" if state.shading == "phong" else "phong"
@@ -223,11 +240,13 @@ def key_down(state: ViewerState, key: str) -> None:
 
 def key_up(state: ViewerState, key: str) -> None:
     state.held.discard(key.upper())
+    state.held_time.pop(key.upper(), None)
 
 
 def focus_lost(state: ViewerState) -> None:
     """The window lost focus: its key-up events will not come, so nothing stays held."""
     state.held.clear()
+    state.held_time.clear()
     state.mouse_look_button = False
 
 
@@ -268,7 +287,8 @@ def _axis(held, plus, minus) -> float:
 
 def update(state: ViewerState, dt: float) -> None:
     """Apply the held keys for ``dt`` seconds (clamped to MAX_DT): rates are per second,
-    so speed does not depend on the frame rate."""
+    so speed does not depend on the frame rate.  An arrow moves its value only for the
+    part of its hold past REPEAT_DELAY (its key-down already made one step)."""
     dt = _clamp(float(dt), 0.0, MAX_DT)
     if dt == 0.0:
         return
@@ -288,29 +308,36 @@ def update(state: ViewerState, dt: float) -> None:
         x, y, z = state.light_position
         state.light_position = (x + step * lx, y + step * ly, z + step * lz)
 
-    if state.selected == "shininess":
-        s = _axis(held, "UP", "DOWN")
-        if s:
-            f = state.shininess_factor * 2.0 ** (s * SHININESS_DOUBLINGS * dt)
-            state.shininess_factor = _clamp(f, SHININESS_MIN / SHININESS_MAX, SHININESS_MAX)
-        return
+    for key, t in state.held_time.items():  # past the repeat delay, an arrow moves on
+        beyond = t + dt - max(t, REPEAT_DELAY)
+        state.held_time[key] = t + dt
+        if beyond > 0.0:
+            _edit(state, key, tap=False, seconds=beyond)
 
-    channels = [i for i, c in enumerate(CHANNELS) if c in held]
-    if not channels:
+
+def _edit(state: ViewerState, arrow: str, tap: bool, seconds: float = 0.0) -> None:
+    """What ``arrow`` edits (the selection and the held colour keys say what), moved by
+    one step (``tap``) or by its rate for ``seconds``, then clamped to its range."""
+    sign = ARROWS[arrow]
+    vertical = arrow in ("UP", "DOWN")
+    if state.selected == "shininess":
+        if vertical:
+            f = SHININESS_STEP ** sign if tap else 2.0 ** (sign * SHININESS_DOUBLINGS * seconds)
+            state.shininess_factor = _clamp(state.shininess_factor * f, SHININESS_MIN / SHININESS_MAX,
+                                            SHININESS_MAX)
         return
+    channels = [i for i, c in enumerate(CHANNELS) if c in state.held]
     comp = state.selected
-    colour_dir = _axis(held, "UP", "DOWN")
-    if colour_dir:
+    if vertical:  # the light's colour
         c = list(state.light_colour(comp))
         for i in channels:
-            c[i] = _clamp(c[i] + colour_dir * COLOUR_RATE * dt, COLOUR_MIN, COLOUR_MAX)
+            c[i] = _clamp(c[i] + sign * (COLOUR_STEP if tap else COLOUR_RATE * seconds), COLOUR_MIN, COLOUR_MAX)
         setattr(state, f"light_{comp}", tuple(c))
-    coef_dir = _axis(held, "RIGHT", "LEFT")
-    if coef_dir:
+    else:  # the materials' coefficient offset
         o = list(state.offset(comp))
         span = COEFFICIENT_MAX - COEFFICIENT_MIN
         for i in channels:
-            o[i] = _clamp(o[i] + coef_dir * COEFFICIENT_RATE * dt, -span, span)
+            o[i] = _clamp(o[i] + sign * (COEFFICIENT_STEP if tap else COEFFICIENT_RATE * seconds), -span, span)
         setattr(state, f"{comp}_offset", tuple(o))
 
 
