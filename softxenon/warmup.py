@@ -15,12 +15,15 @@ read-backs) are compiled, once; the others compile only their program's kernels
 (:meth:`Pipeline.compile`).  Once a worker has done a job, the thread here that fed it
 runs the same job again, which now loads the machine code from the disk cache (quick, and
 the viewer's frames go on meanwhile); then the job counts as finished.
-Only the built-in programs go to workers, which import them by name: any other is
-compiled where it is first drawn, as before.
+Only the built-in programs go to a Warmup, whose workers import them by name: any other
+is compiled where it is first drawn.  A worker also takes a user's shader file by its
+``/path/to/file.py:NAME`` spec, loaded from its source as it is now (softxenon.shaderfile):
+the viewer's ``--shader FILE.py:NAME`` compiles it so (softxenon.reload).
 
 A worker on its own (the job lines it reads on stdin; "done" or "error: ..." after each):
 
     echo "draw phong mipmap" | python -m softxenon.warmup
+    echo "$PWD/examples/toon.py:toon mipmap" | python -m softxenon.warmup
 """
 
 from __future__ import annotations
@@ -62,10 +65,13 @@ def needed_jobs(program_list, draws) -> list[tuple[str, str]]:
     for p in program_list:
         if BUILTIN.get(p.name) is not p:
             continue
-        module = programs.link(p)
-        jobs += [(p.name, f) for f in filters_of(p, draws)
-                 if (p.name, f) not in jobs and not programs.has_disk_cache(module, _texture(f))]
+        jobs += [(p.name, f) for f in filters_of(p, draws) if (p.name, f) not in jobs and not cached(p, f)]
     return jobs
+
+
+def cached(program, filter: str) -> bool:
+    """Whether the disk cache holds ``program``'s kernels for textures with ``filter``."""
+    return programs.has_disk_cache(programs.link(program), _texture(filter))
 
 
 def compile_program(program, filter: str, draw: bool = False) -> None:
@@ -96,16 +102,31 @@ def compile_program(program, filter: str, draw: bool = False) -> None:
 
 
 def _worker() -> int:
-    """Jobs from stdin, one a line ("phong mipmap", or "draw phong mipmap"), until it
-    closes; one line on stdout after each: "done", or "error: what went wrong"."""
+    """Jobs from stdin, one a line ("phong mipmap", "draw phong mipmap", or a shader
+    file's "/path/file.py:NAME mipmap"), until it closes; one line on stdout after each:
+    "done", or "error: what went wrong" (for a shader file: "file.py:LINE: reason")."""
+    from softxenon import shaderfile
+
     for line in sys.stdin:
-        words = line.split()
+        head, _, filter = line.strip().rpartition(" ")
+        draw = head.startswith("draw ")
+        name = head.removeprefix("draw ")
         try:
-            compile_program(BUILTIN[words[-2]], words[-1], draw=words[0] == "draw")
+            program = shaderfile.load(name) if ":" in name else BUILTIN[name]
+            compile_program(program, filter, draw=draw)
             print("done", flush=True)
-        except Exception as exc:  # noqa: BLE001 - reported; the parent compiles it itself
-            print(f"error: {type(exc).__name__}: {exc}".replace("\n", " "), flush=True)
+        except Exception as exc:  # noqa: BLE001 - reported; the parent decides what to do
+            path = shaderfile.split(name)
+            why = (str(exc) if isinstance(exc, shaderfile.ShaderError) else
+                   shaderfile.describe(exc, path[0]) if path else f"{type(exc).__name__}: {exc}")
+            print(f"error: {why}".replace("\n", " "), flush=True)
     return 0
+
+
+def start_worker() -> subprocess.Popen:
+    """A worker process (:func:`_worker`), its stdin and stdout text pipes."""
+    return subprocess.Popen([sys.executable, "-m", "softxenon.warmup"], env=_worker_env(), text=True,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
 
 
 def _worker_env() -> dict:
@@ -136,10 +157,8 @@ class Warmup:
         self._workers, self._feeders = [], []
         self._closing = False
         count = min(workers or os.cpu_count() or 1, len(jobs))
-        env = _worker_env()
         for _ in range(count):
-            proc = subprocess.Popen([sys.executable, "-m", "softxenon.warmup"], env=env, text=True,
-                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            proc = start_worker()
             self._workers.append(proc)
             feeder = threading.Thread(target=self._feed, args=(proc,), name="softxenon-warmup", daemon=True)
             feeder.start()

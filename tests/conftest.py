@@ -4,3 +4,27 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "tests" / "data" / "models"  # real-world OBJ models, see tests/data/README.md
+
+# A shader file whose fragment shader returns one flat colour: the reload tests edit it.
+# The same text for the same colour everywhere, so its kernels compile once per machine
+# (the kernel cache is keyed by the source, not by the file's place).
+FLAT_SHADER = '''from softxenon.shaders import varyings
+from softxenon.shaders.glsl import mat4_mul, position_of, uv_of
+
+Varyings = varyings(uv=2)
+
+
+def flat_vertex(vertex, u):
+    return mat4_mul(u.mvp, position_of(vertex)), Varyings(uv=uv_of(vertex))
+
+
+def flat_fragment(v, duv, u, tex):
+    return {colour}
+'''
+
+
+def write_flat_shader(path, colour="(1.0, 0.0, 0.0)"):
+    """Write the flat shader (``colour``: the fragment shader's return expression, line 12)
+    to ``path``, which should be named flat.py; returns the ``--shader`` spec."""
+    path.write_text(FLAT_SHADER.format(colour=colour))
+    return f"{path}:flat"

@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from softxenon import bench
-from conftest import REPO as ROOT
+from conftest import REPO as ROOT, write_flat_shader
 
 KEYCODE_KP_1 = "87"
 
@@ -311,6 +311,53 @@ def test_cold_start_stays_live_while_the_programs_compile(xvfb, tmp_path):
         v.xdotool("key", "Escape")
         assert v.proc.wait(20) == 0
         assert "compiling the phong, unlit and gouraud shader programs in" in v.stderr()
+    finally:
+        v.close()
+
+
+def share_of(image, rgb):
+    return float(np.all(image == rgb, axis=-1).mean())
+
+
+@pytest.mark.xvfb
+@pytest.mark.slow
+def test_an_edited_shader_reloads_and_a_broken_one_keeps_the_last(xvfb, tmp_path):
+    """--shader flat.py:flat --watch: a flat red shader, edited to flat green, turns the
+    window green within seconds of its compile (the kernels compile in a worker process,
+    or come from the disk cache); a syntax error then keeps the green program drawing,
+    the window alive, and the error with its file and line in the readout."""
+    from softxenon.render import render
+    for shading in ("phong", "gouraud"):
+        render(None, size=(32, 24), shading=shading)  # the built-in programs: cached, not compiled by the viewer
+    red, green = (255, 0, 0), (0, 255, 0)
+    shader = tmp_path / "flat.py"
+    spec = write_flat_shader(shader, "(1.0, 0.0, 0.0)")
+    v = Viewer(xvfb, tmp_path, "--size", "160x120", "--shader", spec, "--watch")
+    try:
+        # Phong until flat compiles; then flat red on every lit object (all but the light
+        # marker, drawn white, and the few pixels the scene leaves black)
+        d = v.wait(lambda d: d["program"] == "flat", timeout=180)
+        assert share_of(d["frame"], red) > 0.5 and share_of(d["frame"], green) == 0.0
+        assert np.array_equal(d["window"], d["shown"])
+
+        write_flat_shader(shader, "(0.0, 1.0, 0.0)")
+        edited = time.monotonic()
+        d = v.wait(lambda d: share_of(d["frame"], green) > 0.5, timeout=180, settle=0.0)
+        assert share_of(d["frame"], red) == 0.0 and d["program"] == "flat"
+        assert "shader reloaded: flat" in d["readout"]
+        print(f"green {time.monotonic() - edited:.1f} s after the edit")
+
+        shader.write_text(shader.read_text().replace("(0.0, 1.0, 0.0)", "(0.0, 1.0, 0.0"))  # a syntax error
+        d = v.wait(lambda d: "shader error" in (d["readout"] or ""), timeout=30, settle=0.0)
+        error = [line for line in d["readout"].splitlines() if "shader error" in line][0]
+        assert error.startswith("shader error: flat.py:") and "SyntaxError" in error, error
+        assert share_of(d["frame"], green) > 0.5  # the last program that compiled still draws
+        time.sleep(1.0)
+        assert v.proc.poll() is None
+        assert "shader error: flat.py:" in v.stderr()
+
+        v.xdotool("key", "Escape")
+        assert v.proc.wait(20) == 0
     finally:
         v.close()
 

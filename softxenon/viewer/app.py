@@ -17,8 +17,9 @@ Test hook: with ``SOFTXENON_VIEWER_STATE_FILE=path.json`` in the environment, ev
 frame shown also writes ``path.frame.png`` (the CPU frame), ``path.shown.png`` (what was
 uploaded: the frame plus the overlay), ``path.window.png`` (the window's back buffer,
 read with glReadPixels before swapping) and then ``path.json`` (the ViewerState, the
-frame number, the shading the frame has and what is compiling, and the SHA-256 of each
-image's pixels, so a reader can tell the files belong together).  With the hook on, any
+frame number, the shading the frame has and what is compiling, the program drawn, the
+readout's text, and the SHA-256 of each image's pixels, so a reader can tell the files
+belong together).  With the hook on, any
 change of the state (a key let go, too) or of the readout shows and dumps a frame.
 """
 
@@ -58,6 +59,10 @@ def configure(parser):
                         help="quit after rendering N frames (with --continuous: a benchmark)")
     parser.add_argument("--screenshot-dir", default=".", metavar="DIR",
                         help="where P / F12 saves screenshots (default: the current folder)")
+    parser.add_argument("--shader", default=None, metavar="FILE.py:NAME",
+                        help="draw the objects with a shader program of your own, compiled in the background")
+    parser.add_argument("--watch", action="store_true",
+                        help="with --shader: reload the shader each time its file changes")
 
 
 class _Events:
@@ -121,7 +126,7 @@ def _rgb(frame) -> np.ndarray:
     return np.ascontiguousarray(top_down(frame))
 
 
-def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling):
+def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling, extra):
     frame, shown = _rgb(frame), _rgb(shown)
     stem = str(path.with_suffix(""))
     save_png(frame, stem + ".frame.png")
@@ -131,6 +136,7 @@ def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, 
     d = {"frame": number, "fps": fps, "state": state.to_dict(), "scene": str(scene.path) if scene.path else None,
          "shading": shading, "compiling": compiling,  # the frame's shading (None: none ready yet)
          "sha256": {"frame": _sha(frame), "shown": _sha(shown), "window": _sha(window) if window is not None else None}}
+    d.update(extra)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(d))
     os.replace(tmp, path)
@@ -171,6 +177,11 @@ def run(args) -> int:
         raise SoftxenonError("--frames must be at least 1")
     if not Path(args.screenshot_dir).is_dir():
         raise SoftxenonError(f"--screenshot-dir {args.screenshot_dir}: not a folder")
+    if args.watch and not args.shader:
+        raise SoftxenonError("--watch needs --shader FILE.py:NAME (the file to watch)")
+    if args.shader:
+        from softxenon import shaderfile
+        shaderfile.check(args.shader)  # before the window opens: a missing file is one line
     hook = os.environ.get(STATE_FILE_ENV)
     hook = Path(hook) if hook else None
 
@@ -197,14 +208,20 @@ def _loop(args, scene, state, window, hook) -> int:
     # compiled in the background (softxenon.warmup): the first frame's programs first,
     # then the other shading's, so that F finds it ready or nearly
     renderer.warm_up(switchable_programs(state.shading, draws), draws)
+    shader = None
     try:
-        return _frames(args, scene, state, window, hook, renderer, draws)
+        if args.shader:  # the user's program: compiled in the background too (softxenon.reload)
+            from softxenon.reload import ShaderReloader
+            shader = ShaderReloader(args.shader, draws, watch=args.watch)
+        return _frames(args, scene, state, window, hook, renderer, draws, shader)
     finally:
         for w in renderer.warmups:
             w.close()  # quitting early: stop compiling
+        if shader is not None:
+            shader.close()
 
 
-def _frames(args, scene, state, window, hook, renderer, draws) -> int:
+def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> int:
     from softxenon.shaders import BUILTIN
 
     rate = FrameRate()
@@ -243,13 +260,16 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
         compiling = (None if waiting_since is None else
                      f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
 
-        key = (controls.render_key(state), drawn)
+        # --shader: the user's program once it has compiled (until then, the shading's)
+        user = shader.program if shader is not None else None
+        program = user if user is not None and renderer.ready(user, draws) else BUILTIN.get(drawn)
+        key = (controls.render_key(state), program)
         rendered = False
-        if drawn is not None and (frame is None or key != last_key or args.continuous):
+        if program is not None and (frame is None or key != last_key or args.continuous):
             start = time.perf_counter()
             controls.apply_to_scene(state, scene, draws)
             # bottom-up RGBA: uploaded as it is
-            frame = renderer.render_rgba(scene, program=BUILTIN[drawn], draws=draws)
+            frame = renderer.render_rgba(scene, program=program, draws=draws)
             end = time.perf_counter()
             # continuous rendering: frame-to-frame time; otherwise the time this frame took
             rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
@@ -261,7 +281,9 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
         if rate.fps is None or fps is None or now - fps_at >= 0.25:
             fps, fps_at = rate.fps, now  # the readout's figure, updated 4 times a second:
             # a new text each frame would cost 3-4 ms of drawing it (the patches are cached)
-        readout = None if args.no_overlay else overlay.readout_text(state, fps, drawn, compiling)
+        notes = "\n".join(n for n in (compiling, shader and shader.note()) if n) or None
+        shown_name = program.name if program is not None else drawn
+        readout = None if args.no_overlay else overlay.readout_text(state, fps, shown_name, notes)
         text = (readout, state.help_visible)
         dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
@@ -276,9 +298,10 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
                 pixels = window.show(shown, readback=True)
             last_text, last_dumped = text, dumped
             if fps and rendered:
-                window.set_title(f"softxenon - {fps:.1f} fps - {drawn}")
+                window.set_title(f"softxenon - {fps:.1f} fps - {shown_name}")
             if hook is not None:
-                _dump(hook, state, picture, shown, pixels, frames, fps, scene, drawn, compiling)
+                _dump(hook, state, picture, shown, pixels, frames, fps, scene, drawn, compiling,
+                      {"program": program.name if program is not None else None, "readout": readout})
         if args.frames is not None and frames >= args.frames:
             break
         if not rendered and (not args.continuous or drawn is None):

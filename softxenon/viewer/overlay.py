@@ -80,10 +80,13 @@ SHADING_NAMES = {"phong": "Phong", "gouraud": "Gouraud"}
 
 def readout_text(state: controls.ViewerState, fps: float | None, shown: str | None = None,
                  compiling: str | None = None) -> str:
-    """The readout: ``shown`` is the shading the frame has (default: the state's), and
-    ``compiling`` a line saying what is being compiled meanwhile, if anything."""
+    """The readout: ``shown`` is the shading the frame has (default: the state's) or the
+    name of the program drawing it, and ``compiling`` a line (or lines) saying what is
+    being compiled meanwhile, or how a --shader reload went, if anything."""
     fps_text = f"{fps:5.1f} fps" if fps else "  --- fps"
-    lines = [f"{fps_text}  {SHADING_NAMES[shown or state.shading]} [F]   H: help"]
+    shown = shown or state.shading
+    name = f"{SHADING_NAMES[shown]} [F]" if shown in SHADING_NAMES else shown  # or a --shader program
+    lines = [f"{fps_text}  {name}   H: help"]
     if compiling:
         lines.append(compiling)
     sel = state.selected
