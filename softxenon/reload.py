@@ -103,13 +103,17 @@ class ShaderReloader:
             if self._watcher.poll():
                 self._build()
 
-    def _build(self):
+    def _build(self, tries=3):
         started = time.monotonic()
-        self._watcher.mark()
         self._note = (f"compiling {self.name}...", started, None)
         try:
-            program = shaderfile.load(self.spec)
-            self._compile(program)
+            for _ in range(tries):  # again if the file changed while the worker compiled it
+                self._watcher.mark()
+                program = shaderfile.load(self.spec)
+                if self._compile(program):
+                    break
+            else:
+                raise shaderfile.ShaderError(f"{self.path.name}: it changed each time it compiled")
         except SoftxenonError as exc:
             if not self._closing.is_set():
                 self._note = (f"shader error: {exc}", time.monotonic(), None)
@@ -121,19 +125,21 @@ class ShaderReloader:
         print(f"softxenon: shader {verb}: {self.name} ({time.monotonic() - started:.1f} s)",
               file=sys.stderr, flush=True)
 
-    def _compile(self, program):
+    def _compile(self, program) -> bool:
         """The program's kernels, compiled by the worker unless the disk cache has them,
-        then loaded here from the cache (tens of milliseconds)."""
+        then loaded here from the cache (tens of milliseconds).  False if the worker
+        compiled another text: the file changed after it was loaded here."""
         if not programs.JIT_ENABLED:
-            return
+            return True
         filters = warmup.filters_of(program, self.draws)
         for f in filters:
             if not warmup.cached(program, f):
                 self._ask_worker(f"{self.spec} {f}")
-        if not all(warmup.cached(program, f) for f in filters):  # the worker ran a newer save
-            raise shaderfile.ShaderError(f"{self.path.name}: changed while it compiled; save it again")
+        if not all(warmup.cached(program, f) for f in filters):
+            return False
         for f in filters:
             warmup.compile_program(program, f)
+        return True
 
     def _ask_worker(self, job):
         if self._worker is None or self._worker.poll() is not None:

@@ -38,10 +38,10 @@ def split(spec: str) -> tuple[Path, str] | None:
 
 
 def check(spec: str) -> Path:
-    """The file of a ``FILE.py:NAME`` spec that can be watched, or a one-line error."""
+    """The file of a ``FILE.py:NAME`` spec, there to load and watch, or a one-line error."""
     parts = split(spec)
     if parts is None:
-        raise SoftxenonError(f"--shader {spec!r}: only a shader file can be watched: give FILE.py:NAME")
+        raise SoftxenonError(f"--shader {spec!r}: give a shader file and a name, FILE.py:NAME")
     if not parts[0].is_file():
         raise ShaderError(f"shader {spec!r}: file not found: {parts[0]}")
     return parts[0]

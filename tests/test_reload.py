@@ -130,7 +130,7 @@ def test_numba_errors_name_the_line_in_the_file(tmp_path, body, expected):
 def test_check_refuses_what_cannot_be_watched(tmp_path):
     with pytest.raises(SoftxenonError, match="file not found"):
         shaderfile.check(f"{tmp_path / 'nope.py'}:flat")
-    with pytest.raises(SoftxenonError, match="only a shader file can be watched"):
+    with pytest.raises(SoftxenonError, match="give a shader file and a name, FILE.py:NAME"):
         shaderfile.check("phong")
 
 
@@ -186,7 +186,7 @@ def test_missing_shader_file_is_one_line_and_status_2(tmp_path):
         out, err = p.communicate(timeout=120)
         assert p.returncode == 2, (args, err)
         assert err.count("\n") == 1 and err.startswith("softxenon: error: "), (args, err)
-        assert "nope.py" in err or "--watch" in err or "watched" in err
+        assert "nope.py" in err or "--watch" in err or "FILE.py:NAME" in err
     assert not (tmp_path / "x.png").exists()
 
 
@@ -224,3 +224,20 @@ def test_render_watch_renders_on_each_change_until_ctrl_c(tmp_path):
             p.kill()
             p.wait()
     assert "Traceback" not in err.read_text() and lines()[0].startswith("softxenon: watching ")
+
+
+def test_a_file_that_changed_while_it_compiled_is_loaded_again(tmp_path, monkeypatch):
+    # the worker reads the file itself: when it compiled a newer save than the one loaded
+    # here, the kernels are not the loaded program's, and the reloader starts over
+    compiled = []
+    monkeypatch.setattr(reload.ShaderReloader, "_compile", lambda self, p: compiled.append(p) or len(compiled) > 1)
+    spec = write_flat_shader(tmp_path / "flat.py", RED)
+    r = reload.ShaderReloader(spec, [], watch=False)
+    r._thread.join(10)
+    assert r.note() == "shader live: flat" and r.program is compiled[1] and len(compiled) == 2
+    compiled.clear()
+    monkeypatch.setattr(reload.ShaderReloader, "_compile", lambda self, p: compiled.append(p) and False)
+    r = reload.ShaderReloader(spec, [], watch=False)
+    r._thread.join(10)
+    assert r.program is None and len(compiled) == 3
+    assert r.note() == "shader error: flat.py: it changed each time it compiled"

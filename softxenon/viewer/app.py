@@ -171,17 +171,17 @@ def run(args) -> int:
     from softxenon.errors import SoftxenonError
     from softxenon.viewer.window import Window
 
+    if args.watch and not args.shader:
+        raise SoftxenonError("--watch needs --shader FILE.py:NAME (the file to watch)")
+    if args.shader:
+        from softxenon import shaderfile
+        shaderfile.check(args.shader)  # before the window opens: a missing file is one line
     scene = scene_from_args(args)
     state = controls.from_scene(scene, speed=args.speed)
     if args.frames is not None and args.frames < 1:
         raise SoftxenonError("--frames must be at least 1")
     if not Path(args.screenshot_dir).is_dir():
         raise SoftxenonError(f"--screenshot-dir {args.screenshot_dir}: not a folder")
-    if args.watch and not args.shader:
-        raise SoftxenonError("--watch needs --shader FILE.py:NAME (the file to watch)")
-    if args.shader:
-        from softxenon import shaderfile
-        shaderfile.check(args.shader)  # before the window opens: a missing file is one line
     hook = os.environ.get(STATE_FILE_ENV)
     hook = Path(hook) if hook else None
 
