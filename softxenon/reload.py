@@ -73,7 +73,7 @@ class ShaderReloader:
         self.spec = f"{self.path}:{self.name}"  # absolute: the worker may run elsewhere
         self.program = None
         self.draws, self.watch = draws, watch
-        self._note = (f"compiling {self.name}...", time.monotonic(), None)  # text, since, shown for
+        self._note = ("compiling", f"compiling {self.name}...", time.monotonic())  # kind, text, since
         self._worker = None
         self._closing = threading.Event()
         self._watcher = Watcher(self.path)
@@ -83,11 +83,11 @@ class ShaderReloader:
     def note(self) -> str | None:
         """"compiling flat... 3 s", "shader reloaded: flat" for a few seconds, or the
         last error ("shader error: flat.py:12: ...") until a newer program compiles."""
-        text, since, shown_for = self._note
+        kind, text, since = self._note
         age = time.monotonic() - since
-        if text.startswith("compiling"):
+        if kind == "compiling":
             return f"{text} {age:.0f} s"
-        return text if shown_for is None or age < shown_for else None
+        return text if kind == "error" or age < LIVE_NOTE else None
 
     def close(self) -> None:
         """Stop watching, and stop the worker if it is compiling."""
@@ -105,7 +105,7 @@ class ShaderReloader:
 
     def _build(self, tries=3):
         started = time.monotonic()
-        self._note = (f"compiling {self.name}...", started, None)
+        self._note = ("compiling", f"compiling {self.name}...", started)
         try:
             for _ in range(tries):  # again if the file changed while the worker compiled it
                 self._watcher.mark()
@@ -114,14 +114,15 @@ class ShaderReloader:
                     break
             else:
                 raise shaderfile.ShaderError(f"{self.path.name}: it changed each time it compiled")
-        except SoftxenonError as exc:
+        except Exception as exc:  # noqa: BLE001 - the user's shader: said, and the old program stays
             if not self._closing.is_set():
-                self._note = (f"shader error: {exc}", time.monotonic(), None)
-                print(f"softxenon: shader error: {exc}", file=sys.stderr, flush=True)
+                why = exc if isinstance(exc, SoftxenonError) else shaderfile.describe(exc, self.path)
+                self._note = ("error", f"shader error: {why}", time.monotonic())
+                print(f"softxenon: shader error: {why}", file=sys.stderr, flush=True)
             return
         verb = "reloaded" if self.program is not None else "live"
         self.program = program
-        self._note = (f"shader {verb}: {self.name}", time.monotonic(), LIVE_NOTE)
+        self._note = ("live", f"shader {verb}: {self.name}", time.monotonic())
         print(f"softxenon: shader {verb}: {self.name} ({time.monotonic() - started:.1f} s)",
               file=sys.stderr, flush=True)
 
