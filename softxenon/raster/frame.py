@@ -106,11 +106,14 @@ def rasterize_frame(draws, fb, workers, owned_buffer, background=None, image=Non
     owned = owned_buffer.get("owned", n * offsets[-1], (), np.uint8)[:n * offsets[-1]].reshape(n, -1)
     extent = frame_extent(draws)
 
+    if background is not None and fb.overdraw is not None:
+        fb.overdraw[:] = 0  # the overdraw view's counts start at the clear
+
     def bands(share):
         first = share[0]
         if background is not None:
             clear_bands(fb.rgba, fb.depth, background, DEPTH_CLEAR, share)
-        won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.token, share) for d in draws]
+        won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.token, share, fb.overdraw) for d in draws]
         mark_owners(fb.ids, token0, offsets, owned[first], extent, share)
         shaded = [d.linked.draw_triangles(d.triangles, d.bins, d.uniforms, d.texture, fb.planes, d.token,
                                           owned[first, offsets[d.token - token0]:offsets[d.token - token0 + 1]],

@@ -53,12 +53,17 @@ class Framebuffer:
         # tags only grow, so an old frame's tag never matches and this needs no clearing
         self.ids = np.zeros((self.height, self.width), dtype=np.int64)
         self.planes = Planes(self.rgba, self.depth, self.ids)
+        # int32 (H, W) or None: with an array, pass 1 counts each pixel's fragments that pass
+        # the depth test, from the clear on (the overdraw view, softxenon/views.py)
+        self.overdraw = None
 
     def clear(self, packed, in_bands=None):
         """glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT) to the RGBA8 word ``packed``
         (rgba8 of glClearColor's colour) and depth 1.  ``in_bands``, if given, runs
         job(share) on each of the pipeline's threads (bands.py)."""
         (in_bands or _all_bands)(lambda share: clear_bands(self.rgba, self.depth, packed, DEPTH_CLEAR, share))
+        if self.overdraw is not None:
+            self.overdraw[:] = 0
 
     @property
     def color(self) -> np.ndarray:

@@ -37,6 +37,7 @@ class DrawStats:
     triangles_set_up: int = 0   # triangles reaching the rasterizer
     depth_passed: int = 0       # fragments that passed the depth test when drawn
     fragments: int = 0          # fragments shaded: the pixels this draw owns at the end
+    token: int = 0              # the draw's number: its triangles' tags are token << 32 | t
 
 
 class Buffers:
@@ -182,7 +183,7 @@ class Pipeline:
         if len(self._slots) <= len(self._queue):
             self._slots.append(Buffers())
         self._token += 1
-        stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3)
+        stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3, token=self._token)
         return Draw(programs.link(program), uniforms, texture, vertices, indices, cull, program.floats, self._token,
                     self._slots[len(self._queue)], stats)
 

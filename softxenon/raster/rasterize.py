@@ -135,10 +135,10 @@ def row_span(e0, e1, e2, step0, step1, step2, n):
 
 
 @njit_noalias(cache=True, nogil=True, error_model="numpy")
-def rasterize_depth(tris, bins, fb, token, share):
+def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
     """Pass 1: coverage (edge functions, fill rule) and the depth test of the draw's set-up
-    triangles (binned in ``bins``) in a thread's share of the bands.  The pixel loop has
-    no branch LLVM cannot turn into a mask: it runs 8 pixels at a time."""
+    triangles (binned in ``bins``) in a thread's share of the bands; with ``overdraw``, counts
+    the passes.  The pixel loop has no branch LLVM cannot turn into a mask: 8 pixels at a time."""
     first_band, band_step = share
     vid, bbox, win_xy, win_z, starts, lists = tris.vid, tris.bbox, tris.win_xy, tris.win_z, bins.starts, bins.lists
     depth, ids = fb.depth, fb.ids
@@ -158,12 +158,9 @@ def rasterize_depth(tris, bins, fb, token, share):
             px0, px1 = bbox[t, 0], bbox[t, 2]
             a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0)
             inv_area = 1.0 / (row0 + row1 + row2)
-            bias0 = top_left_bias(b0, -a0)  # an edge's dy is -a
-            bias1 = top_left_bias(b1, -a1)
-            bias2 = top_left_bias(b2, -a2)
-            row0 += bias0  # the fill rule folded in: inside when all three are >= 0
-            row1 += bias1
-            row2 += bias2
+            bias0, bias1, bias2 = top_left_bias(b0, -a0), top_left_bias(b1, -a1), top_left_bias(b2, -a2)  # dy is -a
+            # the fill rule folded in: inside when all three are >= 0
+            row0, row1, row2 = row0 + bias0, row1 + bias1, row2 + bias2
             z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
             tag = base | t
             step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
@@ -191,6 +188,8 @@ def rasterize_depth(tris, bins, fb, token, share):
                             drow[dx] = zf
                             irow[dx] = tag
                             won += 1
+                            if overdraw is not None:  # the overdraw view's count (views.py);
+                                overdraw[py, px0 + lo + dx] += 1  # for None, compiled out
                 row0 += b0 * SUBPIXEL
                 row1 += b1 * SUBPIXEL
                 row2 += b2 * SUBPIXEL
