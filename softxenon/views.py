@@ -253,7 +253,8 @@ def _paint(rgb, drawn) -> np.ndarray:
 def legend(image, title, swatches, labels) -> np.ndarray:
     """``image`` with a legend in its top-right corner (clear of the viewer's readout, bottom
     left): ``title`` over a row of colour ``swatches`` (K, 3) in [0, 1], and under swatch k
-    the text ``labels[k]``."""
+    the text ``labels[k]``.  Left out of a picture too small to hold it in its top right
+    (less than about 160x120): it would hide the picture."""
     from PIL import Image, ImageDraw
 
     from softxenon.stages.canvas import _font
@@ -268,9 +269,11 @@ def legend(image, title, swatches, labels) -> np.ndarray:
     d = ImageDraw.Draw(im, "RGBA")
     title_w = d.textlength(title, font=font)
     label_w = max(d.textlength(text, font=font) for text in labels.values())
-    box_w = int(max(k * size + label_w, title_w)) + 2 * pad
+    box_w, box_h = int(max(k * size + label_w, title_w)) + 2 * pad, 3 * tall + 3 * pad
+    if box_w > 0.6 * w or box_h > 0.3 * h:
+        return image
     x0, y0 = w - box_w - 4, 4
-    d.rectangle([x0, y0, x0 + box_w, y0 + 3 * tall + 3 * pad], fill=LEGEND_BOX)
+    d.rectangle([x0, y0, x0 + box_w, y0 + box_h], fill=LEGEND_BOX)
     d.text((x0 + pad, y0 + pad), title, fill=(240, 240, 240), font=font)
     bx, by = x0 + pad + label_w / 2, y0 + pad + tall + pad
     for i, c in enumerate(np.rint(np.asarray(swatches) * 255).astype(int)):

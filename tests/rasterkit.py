@@ -72,3 +72,41 @@ def coverage(size, vertices, indices):
         p.draw(UNLIT, vertices, tri, clip_uniforms(), WHITE)
         count += p.framebuffer.color[..., 0] > 0.5
     return count
+
+
+# --- small scenes, for what takes a Scene (softxenon.views, softxenon render) --------------
+
+def quad_draw(name, corners, uvs=((0, 0), (1, 0), (1, 1), (0, 1)), texture=None, filter="nearest"):
+    """A scene.Draw of one quad: ``corners`` (4, 3) in world space, counter-clockwise as
+    seen from the front, as the triangles 0-1-2 (triangle 0) and 0-2-3 (triangle 1); its
+    normals +z; ``texture`` an (H, W, 4) uint8 array (white if None)."""
+    from softxenon.scene import Draw, MaterialParams
+    from softxenon.textures import WHITE_TEXTURE
+
+    v = vertex_array(corners, uvs)
+    v[:, 5:8] = (0.0, 0.0, 1.0)
+    return Draw(name=name, vertices=v, indices=np.array([0, 1, 2, 0, 2, 3], np.uint32), model=np.eye(4),
+                material=MaterialParams(), texture=WHITE_TEXTURE if texture is None else texture, filter=filter)
+
+
+def camera_scene(size=(64, 48), fov=90.0):
+    """A Scene with no objects of its own (pass the draws), the camera at the origin looking
+    down -z (x right, y up) with a vertical field of view ``fov``: with 90 degrees, the
+    view at distance d spans |y| <= d and |x| <= d * width / height."""
+    from softxenon.scene import Camera, Scene
+    return Scene(size=tuple(size), camera=Camera(position=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), fov=fov))
+
+
+def stacked_quads(n=8, front_to_back=False, size=(64, 48)):
+    """(scene, draws): n quads facing the camera at distances 1, 2, ..., n, each twice as
+    wide as the view at its distance, so every one covers every pixel; one draw each
+    ("quad1" the nearest), drawn farthest first, or nearest first with ``front_to_back``.
+    Drawn back to front, every fragment passes the depth test (overdraw n everywhere);
+    front to back, only the first (overdraw 1)."""
+    scene = camera_scene(size)
+    aspect = size[0] / size[1]
+    draws = []
+    for d in range(1, n + 1):
+        x, y = 2.0 * d * aspect, 2.0 * d
+        draws.append(quad_draw(f"quad{d}", [(-x, -y, -d), (x, -y, -d), (x, y, -d), (-x, y, -d)]))
+    return scene, (draws if front_to_back else draws[::-1])
