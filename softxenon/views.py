@@ -200,6 +200,22 @@ def triangle_ids(tags, stats) -> np.ndarray:
     return out
 
 
+CAPTURED = ("normals", "uv", "mip")  # the views drawn with the debug program
+
+
+def debug_ready(renderer, draws, wait=True) -> bool:
+    """Whether the debug program's kernels for ``draws`` are compiled, or in the disk cache.
+    If not, they start compiling in worker processes (softxenon.warmup, saying so), and
+    with ``wait`` this returns when they are done."""
+    from softxenon.shaders.debug import DEBUG
+
+    renderer.warm_up([DEBUG], draws)  # nothing when the cache has them or a warm-up tried
+    if wait:
+        for w in renderer.warmups:
+            w.wait([DEBUG.name])
+    return renderer.ready(DEBUG, draws)
+
+
 def captured(frame: Frame) -> np.ndarray:
     """One frame of the debug program in CAPTURE mode: float32 (H, W, CAPTURE_FLOATS), top
     row first, NaN where no fragment wrote.  The light's marker is drawn unlit, as in the
@@ -208,6 +224,7 @@ def captured(frame: Frame) -> np.ndarray:
     from softxenon.shaders import UNLIT, make_uniforms
     from softxenon.shaders.debug import CAPTURE, CAPTURE_FLOATS, DEBUG, debug_uniforms
 
+    debug_ready(frame.renderer, frame.draws)
     scene, pipe = frame.scene, frame.pipeline
     w, h = scene.size
     values = np.full((h, w, CAPTURE_FLOATS), np.nan, np.float32)
@@ -223,16 +240,52 @@ def captured(frame: Frame) -> np.ndarray:
     return values[::-1]
 
 
+# --- in the viewer -------------------------------------------------------------------------
+
+def next_view(name: str) -> str:
+    """The view after ``name`` in the viewer's round (V): shaded, depth, ..., shaded."""
+    return CYCLE[(CYCLE.index(name) + 1) % len(CYCLE)] if name in CYCLE else CYCLE[0]
+
+
+class ViewerViews:
+    """The views as the viewer shows them.  A view drawn with the debug program is shown
+    once its kernels are compiled (in worker processes, the first time); until then the
+    frames keep the view they had."""
+
+    def __init__(self, renderer, draws):
+        self.renderer, self.draws = renderer, draws
+        self.shown = "shaded"   # the view the frames have
+        self._ready = False     # the debug program is compiled
+        self._since = None      # when the wanted view started to wait
+
+    def choose(self, wanted: str, now: float) -> str | None:
+        """Show ``wanted`` if it can be drawn now; else a readout line saying what compiles."""
+        if wanted in CAPTURED and not self._ready:
+            self._ready = debug_ready(self.renderer, self.draws, wait=False)
+        if wanted not in CAPTURED or self._ready:
+            self.shown, self._since = wanted, None
+            return None
+        self._since = self._since or now
+        return f"compiling the {wanted} view... {now - self._since:.0f} s"
+
+    def frame_rgba(self, scene, program) -> np.ndarray:
+        """A frame of the shown view, as the window takes it (bottom-up RGBA rows)."""
+        from softxenon.viewer.window import gl_rows
+
+        if self.shown == "shaded":
+            return self.renderer.render_rgba(scene, program=program, draws=self.draws)
+        return gl_rows(render_view(scene, self.shown, self.renderer, program, draws=self.draws).image)
+
+
 # --- colours ------------------------------------------------------------------------------
 
 def heat(t, stops) -> np.ndarray:
     """Colours (..., 3) in [0, 1] along the ramp ``stops`` (K colours): t = 0 is the first,
     K - 1 the last (and beyond), blended linearly in between."""
     stops = np.asarray(stops, np.float64)
-    t = np.clip(np.asarray(t, np.float64), 0.0, len(stops) - 1)
-    k = np.minimum(t.astype(np.int64), len(stops) - 2)
-    f = (t - k)[..., None]
-    return stops[k] * (1.0 - f) + stops[k + 1] * f
+    at = np.arange(len(stops))
+    t = np.asarray(t, np.float32)
+    return np.stack([np.interp(t, at, stops[:, c]).astype(np.float32) for c in range(3)], axis=-1)
 
 
 def triangle_colours(ids) -> np.ndarray:

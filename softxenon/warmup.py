@@ -15,8 +15,9 @@ read-backs) are compiled, once; the others compile only their program's kernels
 (:meth:`Pipeline.compile`).  Once a worker has done a job, the thread here that fed it
 runs the same job again, which now loads the machine code from the disk cache (quick, and
 the viewer's frames go on meanwhile); then the job counts as finished.
-Only the built-in programs go to workers, which import them by name: any other is
-compiled where it is first drawn, as before.
+Only the built-in programs go to workers, which import them by name (the debug program
+of the buffer views, softxenon/views.py, among them): any other is compiled where it is
+first drawn, as before.
 
 A worker on its own (the job lines it reads on stdin; "done" or "error: ..." after each):
 
@@ -36,8 +37,9 @@ import numpy as np
 
 from softxenon.raster import program as programs
 from softxenon.shaders import GOURAUD, PHONG, UNLIT
+from softxenon.shaders.debug import DEBUG, debug_uniforms
 
-BUILTIN = {p.name: p for p in (PHONG, GOURAUD, UNLIT)}  # what a worker finds by name
+BUILTIN = {p.name: p for p in (PHONG, GOURAUD, UNLIT, DEBUG)}  # what a worker finds by name
 
 
 def _texture(filter: str):
@@ -79,6 +81,8 @@ def compile_program(program, filter: str, draw: bool = False) -> None:
     texture = _texture(filter)
     eye = np.eye(4)
     uniforms = make_uniforms(eye, eye, eye, (0.0, 0.0, 1.0), Light(), MaterialParams())
+    if program is DEBUG:  # its uniforms add a mode and a capture array (the buffer views)
+        uniforms = debug_uniforms(uniforms, 0)
     pipeline = Pipeline(8, 8, threads=1)
     if not draw:
         pipeline.compile(program, uniforms, texture)

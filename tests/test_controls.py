@@ -240,6 +240,26 @@ def test_shading_switch():
     assert s.shading == "phong"
 
 
+def test_v_goes_round_the_buffer_views_and_back_to_shaded():
+    s = fresh()
+    assert s.view == "shaded"
+    seen = []
+    for _ in range(8):
+        c.key_down(s, "V")
+        c.key_up(s, "V")
+        seen.append(s.view)
+    assert seen == ["depth", "normals", "uv", "mip", "overdraw", "triangles", "wireframe", "shaded"]
+    assert c.ViewerState.from_dict(fresh(view="mip").to_dict()).view == "mip"
+
+
+def test_the_readout_names_the_view():
+    from softxenon.viewer import overlay
+    s = fresh()
+    assert "view" not in overlay.readout_text(s, 30.0)  # the shaded image: nothing to say
+    lines = overlay.readout_text(s, 30.0, "phong", "compiling the uv view... 2 s", "depth").splitlines()
+    assert lines[1:3] == ["view: depth [V]", "compiling the uv view... 2 s"]
+
+
 def test_help_screenshot_quit():
     s = fresh()
     for k in ("H", "F1"):

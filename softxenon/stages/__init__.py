@@ -2,7 +2,8 @@
 
     softxenon stages [SCENE_OR_OBJ] -o DIR [--size WxH] [--shading phong|gouraud]
 
-writes ``DIR/01_model_wireframe.png`` ... ``DIR/16_final.png`` and ``DIR/index.html``.
+writes ``DIR/01_model_wireframe.png`` ... ``DIR/16_final.png``, the buffer views of the final
+frame (``17_view_depth.png`` ... ``23_view_wireframe.png``, softxenon/views.py) and ``DIR/index.html``.
 From Python, :func:`make_stage_images` returns the same pictures as arrays (with their
 titles and captions) and :func:`write_stages` writes them.
 
@@ -19,7 +20,7 @@ The modules, in the order a picture is made:
     captions.py   every picture's title, code names and caption (docs/pipeline.md quotes them)
     context.py    the scene prepared once, and the stage calls the pictures share
     geometry.py   model, world, view and clip space, screen triangles, the fill rule
-    pixels.py     depth, interpolation, normals, texture, lighting, the final image
+    pixels.py     depth, interpolation, normals, texture, lighting, the final image, the views
     canvas.py     drawing: the canvas, labels, wireframes
     page.py       the HTML page
 """

@@ -63,7 +63,7 @@ def write_stages(scene, directory) -> list[Path]:
 MAKERS = [geometry.model_space, geometry.world_space, geometry.view_space, geometry.clip_space,
           geometry.screen_triangles, pixels.depth_buffer, pixels.perspective_vs_affine, pixels.normals,
           pixels.texture_alone, pixels.mip_levels, pixels.ambient, pixels.diffuse, pixels.specular,
-          pixels.gouraud_vs_phong, pixels.final]
+          pixels.gouraud_vs_phong, pixels.final, pixels.buffer_views]
 
 
 def make_stage_images(scene) -> list[StageImage]:

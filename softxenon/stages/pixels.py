@@ -1,4 +1,5 @@
-"""The pixel pictures: depth, interpolation, normals, texture, lighting, the final image."""
+"""The pixel pictures: depth, interpolation, normals, texture, lighting, the final image, and
+the buffer views of the final frame."""
 
 from __future__ import annotations
 
@@ -211,3 +212,33 @@ def zoom_pair(ctx, render_pair, labels, name):
         out[:ph], out[ph:2 * ph] = crops
         out[ph - 1:ph + 1] = 255
     return out, dict(focus=name, scale=s, layout=layout)
+
+
+# --- the buffer views (softxenon/views.py) ------------------------------------------------
+
+def buffer_views(ctx, shared):
+    """Every buffer view of the frame, as softxenon render --view draws it."""
+    from softxenon import views
+
+    out = []
+    for name in views.NAMES:
+        v = views.render_view(ctx.scene, name, ctx.renderer, draws=ctx.draws)
+        out.append(stage_image(f"view_{name}", v.image, extra={"values": v.values}, **_view_numbers(ctx, v)))
+    return out
+
+
+def _view_numbers(ctx, v) -> dict:
+    """The numbers a view's caption quotes."""
+    values = v.values
+    if v.name == "depth":
+        covered = values[values < 1.0]
+        return dict(lo=float(covered.min()), hi=float(covered.max())) if covered.size else dict(lo=0.0, hi=1.0)
+    if v.name == "mip":
+        return dict(top=float(np.max(values[~np.isnan(values)], initial=0.0)))
+    if v.name == "overdraw":
+        covered = values[values > 0]
+        return dict(most=int(values.max()), mean=float(covered.mean()) if covered.size else 0.0)
+    if v.name == "triangles":
+        return dict(owners=len(np.unique(values[values >= 0])),
+                    set_up=sum(s.triangles_set_up for _, s in ctx.renderer.last_stats))
+    return {}

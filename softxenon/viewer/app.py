@@ -121,7 +121,7 @@ def _rgb(frame) -> np.ndarray:
     return np.ascontiguousarray(top_down(frame))
 
 
-def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling):
+def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling, view="shaded"):
     frame, shown = _rgb(frame), _rgb(shown)
     stem = str(path.with_suffix(""))
     save_png(frame, stem + ".frame.png")
@@ -130,6 +130,7 @@ def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, 
         save_png(window, stem + ".window.png")
     d = {"frame": number, "fps": fps, "state": state.to_dict(), "scene": str(scene.path) if scene.path else None,
          "shading": shading, "compiling": compiling,  # the frame's shading (None: none ready yet)
+         "view": view,  # the buffer view the frame shows (softxenon/views.py)
          "sha256": {"frame": _sha(frame), "shown": _sha(shown), "window": _sha(window) if window is not None else None}}
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(d))
@@ -206,8 +207,10 @@ def _loop(args, scene, state, window, hook) -> int:
 
 def _frames(args, scene, state, window, hook, renderer, draws) -> int:
     from softxenon.shaders import BUILTIN
+    from softxenon.views import ViewerViews
 
     rate = FrameRate()
+    views = ViewerViews(renderer, draws)  # V: the buffer views
     frame = None
     drawn = None  # the shading the frames have: the state's, once its programs are ready
     waiting_since = None  # when the state's shading started to wait for its programs
@@ -242,14 +245,15 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
             waiting_since = waiting_since or now
         compiling = (None if waiting_since is None else
                      f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
+        compiling = "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
 
-        key = (controls.render_key(state), drawn)
+        key = (controls.render_key(state), drawn, views.shown)
         rendered = False
         if drawn is not None and (frame is None or key != last_key or args.continuous):
             start = time.perf_counter()
             controls.apply_to_scene(state, scene, draws)
             # bottom-up RGBA: uploaded as it is
-            frame = renderer.render_rgba(scene, program=BUILTIN[drawn], draws=draws)
+            frame = views.frame_rgba(scene, BUILTIN[drawn])
             end = time.perf_counter()
             # continuous rendering: frame-to-frame time; otherwise the time this frame took
             rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
@@ -261,7 +265,7 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
         if rate.fps is None or fps is None or now - fps_at >= 0.25:
             fps, fps_at = rate.fps, now  # the readout's figure, updated 4 times a second:
             # a new text each frame would cost 3-4 ms of drawing it (the patches are cached)
-        readout = None if args.no_overlay else overlay.readout_text(state, fps, drawn, compiling)
+        readout = None if args.no_overlay else overlay.readout_text(state, fps, drawn, compiling, views.shown)
         text = (readout, state.help_visible)
         dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
@@ -278,7 +282,7 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
             if fps and rendered:
                 window.set_title(f"softxenon - {fps:.1f} fps - {drawn}")
             if hook is not None:
-                _dump(hook, state, picture, shown, pixels, frames, fps, scene, drawn, compiling)
+                _dump(hook, state, picture, shown, pixels, frames, fps, scene, drawn, compiling, views.shown)
         if args.frames is not None and frames >= args.frames:
             break
         if not rendered and (not args.continuous or drawn is None):

@@ -25,6 +25,7 @@ report does not name (marked * below):
       + RIGHT / LEFT raise / lower that channel of the MATERIAL coefficient (0..1)
     KP_0 + UP / DOWN raise / lower shininess                              (* also 0)
     * F              switch Phong / Gouraud
+    * V              the next buffer view: shaded, depth, normals, ..., shaded (softxenon/views.py)
     * M              toggle mouse look (or hold the right mouse button)
     * H / F1         help overlay
     * P / F12        save a screenshot PNG
@@ -66,6 +67,7 @@ SHININESS_DOUBLINGS = 1.0  # shininess doubles (or halves) per second while held
 SELECT_KEYS = {"KP_1": "ambient", "KP_2": "diffuse", "KP_3": "specular", "KP_0": "shininess",
                "1": "ambient", "2": "diffuse", "3": "specular", "0": "shininess"}
 SHADING_KEYS = ("F",)
+VIEW_KEYS = ("V",)
 HELP_KEYS = ("H", "F1")
 SCREENSHOT_KEYS = ("P", "F12")
 MOUSE_LOOK_KEYS = ("M",)
@@ -84,6 +86,7 @@ HELP = [
     ("R G B + Right/Left", "material coefficient"),
     ("KP0 + Up/Down", "shininess (or 0)"),
     ("F", "Phong / Gouraud"),
+    ("V", "next buffer view (depth, normals, ...)"),
     ("P / F12", "screenshot PNG"),
     ("H / F1", "this help"),
     ("Esc", "quit"),
@@ -119,6 +122,7 @@ class ViewerState:
     specular_offset: tuple = (0.0, 0.0, 0.0)
     shininess_factor: float = 1.0
     shading: str = "phong"
+    view: str = "shaded"       # "shaded" or a buffer view (softxenon/views.py: CYCLE)
     selected: str = "ambient"  # a COMPONENTS entry or "shininess"
     # the window
     width: int = 800
@@ -211,6 +215,9 @@ def key_down(state: ViewerState, key: str) -> None:
         state.selected = SELECT_KEYS[key]
     elif key in SHADING_KEYS:
         state.shading = "gouraud" if state.shading == "phong" else "phong"
+    elif key in VIEW_KEYS:
+        from softxenon.views import next_view
+        state.view = next_view(state.view)
     elif key in HELP_KEYS:
         state.help_visible = not state.help_visible
     elif key in SCREENSHOT_KEYS:

@@ -79,11 +79,14 @@ SHADING_NAMES = {"phong": "Phong", "gouraud": "Gouraud"}
 
 
 def readout_text(state: controls.ViewerState, fps: float | None, shown: str | None = None,
-                 compiling: str | None = None) -> str:
-    """The readout: ``shown`` is the shading the frame has (default: the state's), and
-    ``compiling`` a line saying what is being compiled meanwhile, if anything."""
+                 compiling: str | None = None, view: str = "shaded") -> str:
+    """The readout: ``shown`` is the shading the frame has (default: the state's),
+    ``compiling`` a line saying what is being compiled meanwhile, if anything, and ``view``
+    the buffer view the frame shows (named unless it is the shaded image)."""
     fps_text = f"{fps:5.1f} fps" if fps else "  --- fps"
     lines = [f"{fps_text}  {SHADING_NAMES[shown or state.shading]} [F]   H: help"]
+    if view != "shaded":
+        lines.append(f"view: {view} [V]")
     if compiling:
         lines.append(compiling)
     sel = state.selected
