@@ -20,8 +20,8 @@ SIZE = (160, 120)
 STAGES = ["01_model_wireframe", "02_world_wireframe", "03_view_wireframe", "04_clip_space",
           "05_screen_triangles", "06_fill_rule_zoom", "07_depth_buffer", "08_perspective_vs_affine",
           "09_normals", "10_texture", "11_mip_levels", "12_ambient", "13_diffuse", "14_specular",
-          "15_gouraud_vs_phong", "16_final", "17_view_depth", "18_view_normals", "19_view_uv", "20_view_mip",
-          "21_view_overdraw", "22_view_triangles", "23_view_wireframe"]
+          "15_gouraud_vs_phong", "16_final", "17_buffer_depth", "18_buffer_normals", "19_buffer_uv", "20_buffer_mip",
+          "21_buffer_overdraw", "22_buffer_triangles", "23_buffer_wireframe"]
 
 
 @pytest.fixture(scope="module")

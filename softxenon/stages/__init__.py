@@ -3,7 +3,7 @@
     softxenon stages [SCENE_OR_OBJ] -o DIR [--size WxH] [--shading phong|gouraud]
 
 writes ``DIR/01_model_wireframe.png`` ... ``DIR/16_final.png``, the buffer views of the final
-frame (``17_view_depth.png`` ... ``23_view_wireframe.png``, softxenon/views.py) and ``DIR/index.html``.
+frame (``17_buffer_depth.png`` ... ``23_buffer_wireframe.png``, softxenon/views.py) and ``DIR/index.html``.
 From Python, :func:`make_stage_images` returns the same pictures as arrays (with their
 titles and captions) and :func:`write_stages` writes them.
 

@@ -185,14 +185,14 @@ CAPTIONS = {
         rows."""),
 
     # the buffer views (softxenon/views.py): what the buffers hold after the final frame
-    "view_depth": Caption(
+    "buffer_depth": Caption(
         "Buffer view: depth",
         ("softxenon/views.py: depth_view", "softxenon/raster/rasterize.py: rasterize_depth"),
         """softxenon render --view depth: the depth buffer of the final frame, read as it is, from white
         at the nearest covered pixel ({lo:.4f}) to black at the farthest ({hi:.4f}); purple where
         nothing was drawn (the buffer keeps its cleared 1.0 there).  --raw writes the float32 values."""),
 
-    "view_normals": Caption(
+    "buffer_normals": Caption(
         "Buffer view: normals",
         ("softxenon/views.py: normals_view", "softxenon/shaders/debug.py: store_fragment"),
         """softxenon render --view normals: the unit world normal of each pixel's fragment, N * 0.5 +
@@ -201,20 +201,20 @@ CAPTIONS = {
         gl_FragCoord (the clip position over w), as GLSL's imageStore would.  The light's marker is
         drawn unlit and has none."""),
 
-    "view_uv": Caption(
+    "buffer_uv": Caption(
         "Buffer view: uv",
         ("softxenon/views.py: uv_view", "softxenon/shaders/debug.py: store_fragment"),
         """softxenon render --view uv: the perspective-correct uv of each pixel's fragment, red = u
         and green = v, their fractional parts (as REPEAT samples them), from the same capture."""),
 
-    "view_mip": Caption(
+    "buffer_mip": Caption(
         "Buffer view: mip level",
         ("softxenon/views.py: mip_view", "softxenon/raster/texture.py: lod_fixed"),
         """softxenon render --view mip: the level of detail the texture unit used at each pixel,
         lambda clamped to the object's mip chain, in the colours of the legend; grey objects have no
         chain (filter nearest or linear).  --raw writes lambda as float32: up to {top:.2f} here."""),
 
-    "view_overdraw": Caption(
+    "buffer_overdraw": Caption(
         "Buffer view: overdraw",
         ("softxenon/views.py: overdraw_view", "softxenon/raster/rasterize.py: rasterize_depth"),
         """softxenon render --view overdraw: how many fragments passed the depth test at each pixel
@@ -223,7 +223,7 @@ CAPTIONS = {
         this view; numba compiles that count into the kernel only then.  Each pixel is still shaded
         once (frame.py)."""),
 
-    "view_triangles": Caption(
+    "buffer_triangles": Caption(
         "Buffer view: triangles",
         ("softxenon/views.py: triangles_view", "softxenon/views.py: triangle_ids"),
         """softxenon render --view triangles: the triangle that owns each pixel, one colour each,
@@ -231,7 +231,7 @@ CAPTIONS = {
         triangles own a pixel, of {set_up} set up.  --raw writes the frame's triangle numbers, -1
         where none."""),
 
-    "view_wireframe": Caption(
+    "buffer_wireframe": Caption(
         "Buffer view: wireframe",
         ("softxenon/views.py: wireframe_view",),
         """softxenon render --view wireframe: the final image with a line on every pixel whose right or

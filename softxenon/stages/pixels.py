@@ -223,7 +223,7 @@ def buffer_views(ctx, shared):
     out = []
     for name in views.NAMES:
         v = views.render_view(ctx.scene, name, ctx.renderer, draws=ctx.draws)
-        out.append(stage_image(f"view_{name}", v.image, extra={"values": v.values}, **_view_numbers(ctx, v)))
+        out.append(stage_image(f"buffer_{name}", v.image, extra={"values": v.values}, **_view_numbers(ctx, v)))
     return out
 
 
