@@ -95,15 +95,17 @@ class Frame:
         """The frame, shaded as softxenon render shades it."""
         return self.renderer.render(self.scene, program=self.program, cull_back=self.cull_back, draws=self.draws)
 
+    @property
     def framebuffer(self):
-        return self.renderer.pipeline.framebuffer
+        """The framebuffer the frame was drawn into."""
+        return self.pipeline.framebuffer
 
 
 # --- the views ----------------------------------------------------------------------------
 
 def depth_view(frame: Frame) -> View:
     frame.shaded()
-    depth = frame.framebuffer().depth[::-1].copy()
+    depth = frame.framebuffer.depth[::-1].copy()
     covered = depth < 1.0  # LESS against the clear value 1.0: a drawn pixel is nearer
     lo, hi = (float(depth[covered].min()), float(depth[covered].max())) if covered.any() else (0.0, 1.0)
     grey = 1.0 - (depth - lo) / (hi - lo) if hi > lo else np.ones_like(depth)
@@ -143,7 +145,7 @@ def mip_view(frame: Frame) -> View:
 
 def overdraw_view(frame: Frame) -> View:
     from softxenon.shaders.debug import LEVEL_RGB
-    fb = frame.pipeline.framebuffer
+    fb = frame.framebuffer
     fb.overdraw = np.zeros((fb.height, fb.width), np.int32)
     try:
         frame.shaded()  # pass 1 counts; the frame's own picture is not used
@@ -160,13 +162,13 @@ def overdraw_view(frame: Frame) -> View:
 
 def triangles_view(frame: Frame) -> View:
     frame.shaded()
-    ids = triangle_ids(frame.framebuffer().ids, [s for _, s in frame.renderer.last_stats])[::-1].copy()
+    ids = triangle_ids(frame.framebuffer.ids, [s for _, s in frame.renderer.last_stats])[::-1].copy()
     return View("triangles", _paint(triangle_colours(ids), ids >= 0), ids)
 
 
 def wireframe_view(frame: Frame) -> View:
     image = frame.shaded()
-    ids = triangle_ids(frame.framebuffer().ids, [s for _, s in frame.renderer.last_stats])[::-1]
+    ids = triangle_ids(frame.framebuffer.ids, [s for _, s in frame.renderer.last_stats])[::-1]
     edges = np.zeros(ids.shape, bool)
     edges[:, :-1] |= ids[:, :-1] != ids[:, 1:]  # a pixel whose right or lower neighbour
     edges[:-1, :] |= ids[:-1, :] != ids[1:, :]  # has another owner

@@ -129,8 +129,9 @@ def test_uv_is_the_pixel_centre_on_a_quad_filling_the_view(renderer):
     assert uv.dtype == np.float32 and uv.shape == (H, W, 2)
     x = (np.arange(W) + 0.5) / W
     y = (np.arange(H)[::-1] + 0.5) / H  # row 0 is the top: v = 1 - 0.5 / H
-    assert np.abs(uv[..., 0] - x[None, :]).max() < 2e-5 * 4
-    assert np.abs(uv[..., 1] - y[:, None]).max() < 2e-5 * 4
+    # float32 weights and varyings: a few ulps of 1 (6e-8 each), not a 1/32-pixel shift (1e-3)
+    assert np.abs(uv[..., 0] - x[None, :]).max() < 1e-6
+    assert np.abs(uv[..., 1] - y[:, None]).max() < 1e-6
 
 
 @pytest.mark.parametrize("texels, lod", [(128, 2.0), (64, 1.0), (8, 0.0)])
