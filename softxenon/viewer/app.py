@@ -3,7 +3,7 @@
 The loop: poll events -> :func:`controls.update` with the frame time -> if anything a
 frame depends on changed, :func:`controls.apply_to_scene` and one CPU render (one
 Renderer and one prepared draw list for the whole session; the frame in OpenGL's
-bottom-up RGBA rows) -> the window's display thread, which draws the readout overlay on
+bottom-up RGBA rows; after V, a buffer view of it: softxenon/views.py) -> the window's display thread, which draws the readout overlay on
 a copy and shows it while this thread goes on to the next frame.  When nothing changes,
 nothing is re-rendered (``--continuous`` renders every frame anyway, e.g. to measure the
 frame rate).
