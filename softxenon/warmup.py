@@ -18,8 +18,9 @@ Once a worker has done a job, the thread here that fed it runs the same job agai
 now loads the machine code from the disk cache (quick, and the viewer's frames go on
 meanwhile); then the job counts as finished.  (Not the loader's: the load that waits for
 it loads its machine code.)
-Only the built-in programs go to a Warmup, whose workers import them by name: any other
-is compiled where it is first drawn.  A worker also takes a user's shader file by its
+Only the built-in programs go to a Warmup, whose workers import them by name (the debug
+program of the buffer views, softxenon/views.py, among them): any other is compiled where
+it is first drawn.  A worker also takes a user's shader file by its
 ``/path/to/file.py:NAME`` spec, loaded from its source as it is now (softxenon.shaderfile):
 the viewer's ``--shader FILE.py:NAME`` compiles it so (softxenon.reload).
 
@@ -42,8 +43,9 @@ import numpy as np
 
 from softxenon.raster import program as programs
 from softxenon.shaders import GOURAUD, PHONG, UNLIT
+from softxenon.shaders.debug import DEBUG, debug_uniforms
 
-BUILTIN = {p.name: p for p in (PHONG, GOURAUD, UNLIT)}  # what a worker finds by name
+BUILTIN = {p.name: p for p in (PHONG, GOURAUD, UNLIT, DEBUG)}  # what a worker finds by name
 LOADER = ("loader", "")  # the job that compiles the OBJ loader's kernels
 
 
@@ -95,6 +97,8 @@ def compile_program(program, filter: str, draw: bool = False) -> None:
     texture = _texture(filter)
     eye = np.eye(4)
     uniforms = make_uniforms(eye, eye, eye, (0.0, 0.0, 1.0), Light(), MaterialParams())
+    if program is DEBUG:  # its uniforms add a mode and a capture array (the buffer views)
+        uniforms = debug_uniforms(uniforms, 0)
     pipeline = Pipeline(8, 8, threads=1)
     if not draw:
         pipeline.compile(program, uniforms, texture)

@@ -3,8 +3,9 @@
 The loop: poll events -> :func:`controls.update` with the frame time -> if anything a
 frame depends on changed, :func:`controls.apply_to_scene` and one CPU render (one
 Renderer and one prepared draw list for the whole session; the frame in OpenGL's
-bottom-up RGBA rows) -> the window's display thread, which draws the readout overlay on
-a copy and shows it while this thread goes on to the next frame.  When nothing changes,
+bottom-up RGBA rows; after V, a buffer view of it: softxenon/views.py) -> the window's
+display thread, which draws the readout overlay on a copy and shows it while this thread
+goes on to the next frame.  When nothing changes,
 nothing is re-rendered (``--continuous`` renders every frame anyway, e.g. to measure the
 frame rate).
 
@@ -149,6 +150,7 @@ def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, 
          "scene": str(scene.path) if scene is not None and scene.path else None,
          "shading": shading, "compiling": compiling,  # the frame's shading (None: none ready yet)
          "loading": None,  # while the scene loads (no state yet): what the window says
+         "view": "shaded",  # the buffer view the frame shows (softxenon/views.py)
          "sha256": {"frame": _sha(frame), "shown": _sha(shown), "window": _sha(window) if window is not None else None}}
     d.update(extra or {})
     tmp = path.with_name(f".{path.name}.tmp")
@@ -278,8 +280,10 @@ def _load(args, renderer, window, events, hook):
 
 def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> int:
     from softxenon.shaders import BUILTIN
+    from softxenon.views import ViewerViews
 
     rate = FrameRate()
+    views = ViewerViews(renderer, draws)  # V: the buffer views
     frame = None
     drawn = None  # the shading the frames have: the state's, once its programs are ready
     waiting_since = None  # when the state's shading started to wait for its programs
@@ -314,17 +318,18 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
             waiting_since = waiting_since or now
         compiling = (None if waiting_since is None else
                      f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
+        compiling = "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
 
         # --shader: the user's program once it has compiled (until then, the shading's)
         user = shader.program if shader is not None else None
         program = user if user is not None and renderer.ready(user, draws) else BUILTIN.get(drawn)
-        key = (controls.render_key(state), program)
+        key = (controls.render_key(state), program, views.shown)
         rendered = False
         if program is not None and (frame is None or key != last_key or args.continuous):
             start = time.perf_counter()
             controls.apply_to_scene(state, scene, draws)
             # bottom-up RGBA: uploaded as it is
-            frame = renderer.render_rgba(scene, program=program, draws=draws)
+            frame = views.frame_rgba(scene, program)
             end = time.perf_counter()
             # continuous rendering: frame-to-frame time; otherwise the time this frame took
             rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
@@ -338,7 +343,7 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
             # a new text each frame would cost 3-4 ms of drawing it (the patches are cached)
         notes = "\n".join(n for n in (compiling, shader and shader.note()) if n) or None
         shown_name = program.name if program is not None else drawn
-        readout = None if args.no_overlay else overlay.readout_text(state, fps, shown_name, notes)
+        readout = None if args.no_overlay else overlay.readout_text(state, fps, shown_name, notes, views.shown)
         text = (readout, state.help_visible)
         dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
@@ -356,7 +361,8 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
                 window.set_title(f"softxenon - {fps:.1f} fps - {shown_name}")
             if hook is not None:
                 _dump(hook, state, picture, shown, pixels, frames, fps, scene, drawn, compiling,
-                      {"program": program.name if program is not None else None, "readout": readout})
+                      {"program": program.name if program is not None else None, "readout": readout,
+                       "view": views.shown})
         if args.frames is not None and frames >= args.frames:
             break
         if not rendered and (not args.continuous or drawn is None):

@@ -79,14 +79,17 @@ SHADING_NAMES = {"phong": "Phong", "gouraud": "Gouraud"}
 
 
 def readout_text(state: controls.ViewerState, fps: float | None, shown: str | None = None,
-                 compiling: str | None = None) -> str:
+                 compiling: str | None = None, view: str = "shaded") -> str:
     """The readout: ``shown`` is the shading the frame has (default: the state's) or the
-    name of the program drawing it, and ``compiling`` a line (or lines) saying what is
-    being compiled meanwhile, or how a --shader reload went, if anything."""
+    name of the program drawing it, ``compiling`` a line (or lines) saying what is being
+    compiled meanwhile, or how a --shader reload went, if anything, and ``view`` the
+    buffer view the frame shows (named unless it is the shaded image)."""
     fps_text = f"{fps:5.1f} fps" if fps else "  --- fps"
     shown = shown or state.shading
     name = f"{SHADING_NAMES[shown]} [F]" if shown in SHADING_NAMES else shown  # or a --shader program
     lines = [f"{fps_text}  {name}   H: help"]
+    if view != "shaded":
+        lines.append(f"view: {view} [V]")
     if compiling:
         lines.append(compiling)
     sel = state.selected
