@@ -25,6 +25,7 @@ COMMANDS = {
     "compare": ("softxenon.compare", "compare two images: PSNR, error shares, diff heat-map"),
     "info": ("softxenon.info", "print what an OBJ file holds"),
     "stages": ("softxenon.stages", "write one image per pipeline stage, with an HTML page"),
+    "inspect": ("softxenon.commands.inspect", "the history of one pixel: every fragment, the winner's terms"),
     "bench": ("softxenon.bench", "benchmark the CPU pipeline against OpenGL on llvmpipe"),
 }
 
@@ -44,7 +45,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 # the commands that compile kernels, and so take --isa
-COMPILING = ("view", "render", "stages", "bench")
+COMPILING = ("view", "render", "stages", "bench", "inspect")
 
 
 def _isa_from(argv: list[str]) -> str | None:

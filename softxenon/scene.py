@@ -361,6 +361,8 @@ class Draw:
     filter: str            # "nearest" | "linear" | "mipmap"
     unlit: bool = False    # the light's marker: drawn in ``colour``, no lighting
     colour: tuple = (1.0, 1.0, 1.0)
+    object: str = ""       # the scene object's name (its draws share it), for the pixel history
+    first_triangle: int = 0  # this part's first triangle in the object's mesh
 
 
 PlannedDraw = namedtuple("PlannedDraw", "filter unlit")  # planned_draws: a Draw's filter and unlit
@@ -469,6 +471,8 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
                 material=material,
                 texture=texture,
                 filter=obj.filter,
+                object=obj.name,
+                first_triangle=part.first // 3,
             ))
     marker = scene.light.marker
     if marker is not None:
@@ -477,6 +481,6 @@ def prepare(scene: Scene, cache: ResourceCache | None = None) -> list[Draw]:
             name="light", vertices=mesh.vertices, indices=mesh.indices,
             model=transforms.translate(scene.light.position), material=MaterialParams(),
             texture=cache.texture(None), filter=MARKER_FILTER, unlit=True,
-            colour=tuple(scene.light.diffuse),
+            colour=tuple(scene.light.diffuse), object="light",
         ))
     return draws
