@@ -444,12 +444,12 @@ def reference_colour(scene, draws, x, y, cull_back=False) -> tuple | None:
 
 # --- as text ----------------------------------------------------------------------------
 
-def _vec(v, digits=4) -> str:
-    return " ".join(f"{float(x):.{digits}f}" for x in v)
+def _vec(v, digits=4, sep=" ") -> str:
+    return sep.join(f"{float(x):.{digits}f}" for x in v)
 
 
-def _rgb8(v) -> str:
-    return " ".join(str(int(x)) for x in v)
+def _rgb8(v, sep=" ") -> str:
+    return sep.join(str(int(x)) for x in v)
 
 
 def history_text(h: PixelHistory) -> str:
@@ -494,21 +494,23 @@ def _reference_line(h: PixelHistory) -> str:
 def overlay_text(h: PixelHistory, most=8) -> str:
     """The history in short, for the viewer's overlay (overlay.text_patch's tab columns):
     the last ``most`` fragments, then the winner's varyings, terms and colour."""
-    (x, y) = h.pixel
+    (x, y), sep = h.pixel, "  "  # the overlay's font has narrow spaces
     if not h.fragments:
-        return f"pixel {x},{y}: no fragment\tbackground {_rgb8(h.image_colour)}"
+        return f"pixel {x},{y}: no fragment\tbackground {_rgb8(h.image_colour, ', ')}"
     lines = [f"pixel {x},{y}: {len(h.fragments)} fragment{'s' if len(h.fragments) > 1 else ''}"]
     if len(h.fragments) > most:
         lines.append(f"... {len(h.fragments) - most} before")
     first = max(len(h.fragments) - most, 0)
+    last_pass = max(i for i, f in enumerate(h.fragments) if f.depth_test == "pass")
     for i, f in enumerate(h.fragments[first:], start=first):
-        lines.append(f"{i + 1} {f.part} #{f.triangle}\t{f.depth_test}  z {f.depth:.6f}")
+        lines.append(f"{i + 1}  {f.part} #{f.triangle}\t{f.depth_test}  z {f.depth:.6f}"
+                     + ("  <- winner" if i == last_pass else ""))
     w = h.winner
-    lines += [f"{name}\t{_vec(v, 3)}" for name, v in w.varyings.items()]
+    lines += [f"{name}\t{_vec(v, 3, sep)}" for name, v in w.varyings.items()]
     for name in ("ambient", "diffuse", "specular"):
         if getattr(w, name) is not None:
-            lines.append(f"{name}\t{_vec(getattr(w, name), 3)}")
+            lines.append(f"{name}\t{_vec(getattr(w, name), 3, sep)}")
     if w.texel is not None:
-        lines.append(f"texel\t{_vec(w.texel, 3)}  mip {w.mip_level:.2f}")
-    lines.append(f"colour\t{_rgb8(w.colour)}  (image {_rgb8(h.image_colour)})")
+        lines.append(f"texel\t{_vec(w.texel, 3, sep)}  (mip level {w.mip_level:.2f})")
+    lines.append(f"colour\t{_rgb8(w.colour, ', ')}  (the image: {_rgb8(h.image_colour, ', ')})")
     return "\n".join(lines)

@@ -89,6 +89,10 @@ class _Events:
         if self.state is not None:
             controls.mouse_button(self.state, name, pressed)
 
+    def click(self, x, y):
+        if self.state is not None:
+            controls.click(self.state, x, y)
+
     def resize(self, w, h):
         if self.state is not None:
             controls.resize(self.state, w, h)
@@ -160,6 +164,33 @@ def _screenshot(frame, directory) -> Path:
         n += 1
         path = directory / f"softxenon-{stamp}-{n}.png"
     return save_png(frame, path)
+
+
+class _Inspector:
+    """The clicked pixel's history for the overlay (softxenon.pixel_history, reading the
+    frame's own renderer and draws), made again only when the pixel or the frame changes."""
+
+    def __init__(self):
+        self.made_for = self.shown = None  # (frame key, pixel), and (x, y, text)
+
+    def overlay(self, state, scene, renderer, draws, frame, frame_key, program):
+        """(x, y, text) for overlay.draw_inspection, or None when no pixel is inspected."""
+        if state.inspect is None or frame is None:
+            self.made_for = self.shown = None
+            return None
+        if (frame_key, state.inspect) != self.made_for:
+            from softxenon.errors import SoftxenonError
+            from softxenon.pixel_history import overlay_text, pixel_history
+
+            x, y = state.inspect
+            try:
+                h = pixel_history(scene, x, y, program, renderer=renderer, draws=draws, image=top_down(frame),
+                                  reference=False)
+            except SoftxenonError:  # outside the frame (the black beside a frame still resizing)
+                state.inspect = self.made_for = self.shown = None
+                return None
+            self.made_for, self.shown = (frame_key, state.inspect), (x, y, overlay_text(h))
+        return self.shown
 
 
 def _splash(width, height, text):
@@ -263,6 +294,7 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
     from softxenon.shaders import BUILTIN
 
     rate = FrameRate()
+    inspector = _Inspector()
     frame = None
     drawn = None  # the shading the frames have: the state's, once its programs are ready
     waiting_since = None  # when the state's shading started to wait for its programs
@@ -317,7 +349,9 @@ def _frames(args, scene, state, window, hook, renderer, draws) -> int:
             fps, fps_at = rate.fps, now  # the readout's figure, updated 4 times a second:
             # a new text each frame would cost 3-4 ms of drawing it (the patches are cached)
         readout = None if args.no_overlay else overlay.readout_text(state, fps, drawn, compiling)
-        text = (readout, state.help_visible)
+        inspection = inspector.overlay(state, scene, renderer, draws, frame, last_key,
+                                       BUILTIN[drawn] if drawn else None)
+        text = (readout, state.help_visible, inspection)
         dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
             picture = frame if frame is not None else _dark(state.height, state.width)

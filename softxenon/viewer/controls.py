@@ -2,7 +2,7 @@
 
 Nothing here knows about GLFW or OpenGL.  The window layer (:mod:`softxenon.viewer.window`)
 translates its events into the plain key names below and calls :func:`key_down`,
-:func:`key_up`, :func:`scroll`, :func:`mouse_move`, :func:`mouse_button`, :func:`resize`
+:func:`key_up`, :func:`scroll`, :func:`mouse_move`, :func:`mouse_button`, :func:`click`, :func:`resize`
 and, once per frame, :func:`update` (which applies the held keys, scaled by the frame
 time), then :func:`apply_to_scene` to hand the state to the renderer.
 
@@ -28,7 +28,9 @@ report does not name (marked * below):
     * M              toggle mouse look (or hold the right mouse button)
     * H / F1         help overlay
     * P / F12        save a screenshot PNG
-    * ESCAPE         quit
+    * left click     the pixel's history beside it (softxenon.pixel_history); a click on
+                     the same pixel, or ESCAPE, hides it
+    * ESCAPE         hide the pixel history if it is shown, else quit
 
 The component keys select: the selection stays until another component key is pressed,
 so holding KP_1 while pressing R and UP (the report's chord) works, and so does pressing
@@ -85,6 +87,7 @@ HELP = [
     ("KP0 + Up/Down", "shininess (or 0)"),
     ("F", "Phong / Gouraud"),
     ("P / F12", "screenshot PNG"),
+    ("left click", "pixel history (again or Esc: hide)"),
     ("H / F1", "this help"),
     ("Esc", "quit"),
 ]
@@ -127,6 +130,7 @@ class ViewerState:
     mouse_look: bool = False        # toggled with M
     mouse_look_button: bool = False  # the right mouse button is down
     help_visible: bool = False
+    inspect: tuple | None = None    # the pixel (x, y from the top-left) whose history is shown
     running: bool = True
     requests: list = field(default_factory=list)  # one-shot actions for the window: "screenshot"
 
@@ -218,7 +222,10 @@ def key_down(state: ViewerState, key: str) -> None:
     elif key in MOUSE_LOOK_KEYS:
         state.mouse_look = not state.mouse_look
     elif key in QUIT_KEYS:
-        state.running = False
+        if state.inspect is not None:
+            state.inspect = None  # Esc hides the pixel history first
+        else:
+            state.running = False
 
 
 def key_up(state: ViewerState, key: str) -> None:
@@ -239,6 +246,16 @@ def scroll(state: ViewerState, dy: float) -> None:
 def mouse_button(state: ViewerState, button: str, pressed: bool) -> None:
     if button.upper() == "RIGHT":
         state.mouse_look_button = bool(pressed)
+
+
+def click(state: ViewerState, x: int, y: int) -> None:
+    """A left click on pixel (x, y) of the frame (from its top-left): show that pixel's
+    history, or hide it when it is the pixel already shown.  Ignored during mouse look,
+    whose cursor is hidden."""
+    if state.looking:
+        return
+    pixel = (int(x), int(y))
+    state.inspect = None if state.inspect == pixel else pixel
 
 
 def mouse_move(state: ViewerState, dx: float, dy: float) -> None:

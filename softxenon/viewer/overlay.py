@@ -1,5 +1,5 @@
-"""Text drawn over a frame: the readout (FPS, shading, the selected component, shininess)
-and the help screen.  Pillow draws each block of text once into a small RGBA patch (with a
+"""Text drawn over a frame: the readout (FPS, shading, the selected component, shininess),
+the help screen, and a clicked pixel's history beside it with the pixel marked.  Pillow draws each block of text once into a small RGBA patch (with a
 dark translucent box behind it); the patch is cached by its text and alpha-blended into
 a copy of the frame (a small jitted loop: numpy's took 0.6 ms a frame of the display
 thread's time), so the CPU frame itself is never touched."""
@@ -17,6 +17,8 @@ from softxenon.viewer.window import top_down  # numpy only: no GLFW
 PAD = 4
 LINE = 13  # pixels per line
 BOX_ALPHA = 160
+GAP = 8  # pixels between an inspected pixel and its history
+MARK = ((255, 230, 0), (0, 0, 0))  # the inspected pixel's two rings, inner and outer
 
 
 @lru_cache(maxsize=4)
@@ -103,19 +105,20 @@ def help_text() -> str:
     return "\n".join(["Controls (the course report's scheme)"] + [f"{k}\t{v}" for k, v in controls.HELP])
 
 
-def overlaid(frame: np.ndarray, readout: str | None, help_visible: bool) -> np.ndarray:
+def overlaid(frame: np.ndarray, readout: str | None, help_visible: bool, inspection=None) -> np.ndarray:
     """A window frame (bottom-up RGBA rows) with the readout in the bottom-left corner (the
-    bundled scene's light marker sits top-left) and, when it is on, the help screen in the
-    top-left: drawn on a copy (P saves the frame without), or ``frame`` itself when there
-    is nothing to draw."""
-    if readout is None and not help_visible:
+    bundled scene's light marker sits top-left), when it is on, the help screen in the
+    top-left, and ``inspection`` = (x, y, text), a pixel's history, beside that pixel:
+    drawn on a copy (P saves the frame without), or ``frame`` itself when there is
+    nothing to draw."""
+    if readout is None and not help_visible and inspection is None:
         return frame
     shown = frame.copy()
-    draw_texts(top_down(shown), readout, help_visible)
+    draw_texts(top_down(shown), readout, help_visible, inspection)
     return shown
 
 
-def draw_texts(image: np.ndarray, readout: str | None, help_visible: bool) -> None:
+def draw_texts(image: np.ndarray, readout: str | None, help_visible: bool, inspection=None) -> None:
     """The texts drawn in place: ``image`` is any top-down (H, W, 3) view,
     e.g. ``rgba[::-1, :, :3]`` of a frame in OpenGL's bottom-up RGBA rows (the viewer's
     display thread draws them so; it must not read the state, which the main thread goes
@@ -125,3 +128,35 @@ def draw_texts(image: np.ndarray, readout: str | None, help_visible: bool) -> No
         blend(image, patch, 6, max(image.shape[0] - patch.shape[0] - 6, 0))
     if help_visible:
         blend(image, text_patch(help_text()), 6, 6)
+    if inspection is not None:
+        draw_inspection(image, *inspection)
+
+
+def draw_inspection(image: np.ndarray, x: int, y: int, text: str) -> None:
+    """Pixel (x, y)'s history ``text`` beside it, and the pixel marked by two square rings
+    round it (the pixel itself left as it is)."""
+    for radius, colour in zip((2, 3), MARK):
+        ring(image, x, y, radius, colour)
+    patch = text_patch(text)
+    blend(image, patch, *beside(patch.shape, x, y, image.shape))
+
+
+def beside(patch_shape, x, y, image_shape) -> tuple:
+    """Where a patch beside pixel (x, y) goes: its top-left corner below and right of the
+    pixel, or above or left of it where the image has no room."""
+    (ph, pw), (h, w) = patch_shape[:2], image_shape[:2]
+    left = x + GAP if x + GAP + pw <= w else max(x - GAP - pw, 0)
+    top = y + GAP if y + GAP + ph <= h else max(y - GAP - ph, 0)
+    return left, top
+
+
+def ring(image: np.ndarray, x: int, y: int, radius: int, colour) -> None:
+    """The square of pixels ``radius`` away from (x, y) (Chebyshev), cropped to the image."""
+    h, w = image.shape[:2]
+    x0, x1, y0, y1 = max(x - radius, 0), min(x + radius, w - 1), max(y - radius, 0), min(y + radius, h - 1)
+    for row in (y - radius, y + radius):
+        if 0 <= row < h and x0 <= x1:
+            image[row, x0:x1 + 1] = colour
+    for col in (x - radius, x + radius):
+        if 0 <= col < w and y0 <= y1:
+            image[y0:y1 + 1, col] = colour

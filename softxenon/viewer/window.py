@@ -76,8 +76,9 @@ class Window:
     window calls stay on the main thread, as GLFW requires.
 
     ``handler`` receives the translated events: ``key(name, pressed)``,
-    ``scroll(dy)``, ``cursor(dx, dy)``, ``button(name, pressed)``, ``resize(w, h)`` (the
-    framebuffer's size, in pixels) and ``focus(focused)``.
+    ``scroll(dy)``, ``cursor(dx, dy)``, ``button(name, pressed)``, ``click(x, y)`` (a left
+    button press, at the frame pixel under the cursor, from the top-left), ``resize(w, h)``
+    (the framebuffer's size, in pixels) and ``focus(focused)``.
     """
 
     def __init__(self, width: int, height: int, title: str, handler):
@@ -255,6 +256,16 @@ class Window:
                 self.glfw.MOUSE_BUTTON_MIDDLE: "MIDDLE"}.get(button)
         if name:
             self.handler.button(name, action == self.glfw.PRESS)
+        if name == "LEFT" and action == self.glfw.PRESS:
+            self.handler.click(*self._cursor_pixel())
+
+    def _cursor_pixel(self) -> tuple:
+        """The framebuffer pixel under the cursor, from the top-left (the frame is shown 1:1
+        from there; window and framebuffer sizes differ on a high-DPI screen)."""
+        x, y = self.glfw.get_cursor_pos(self.handle)
+        ww, wh = self.glfw.get_window_size(self.handle)
+        fw, fh = self._size
+        return int(x * fw / max(ww, 1)), int(y * fh / max(wh, 1))
 
     def capture_cursor(self, on: bool) -> None:
         """Hide and lock the cursor while mouse look is on (so it can turn forever)."""
