@@ -160,7 +160,15 @@ class DrawGeometry:
     program: object
     stage: Draw                # the pipeline's Draw after setup_stage
     source: np.ndarray         # int64 (kept,): each set-up triangle's index in the draw's index buffer
-    corners: np.ndarray        # float64 (kept, 3, 3): its vertices' weights over the source's vertices
+    row: np.ndarray            # int64 (kept,): and the clip stage's triangle it is
+    swapped: np.ndarray        # bool (kept,): setup swapped its vertices 1 and 2
+    clipped: dict              # clip-stage triangle -> (3, 3) weights of its vertices over its source's
+
+    def corners(self, t) -> np.ndarray:
+        """(3, 3): set-up triangle t's vertices' weights over its source triangle's vertices
+        (row k: its vertex k; column j: the source's vertex j, in index order)."""
+        c = self.clipped.get(int(self.row[t]), np.eye(3))
+        return c[[0, 2, 1]] if self.swapped[t] else c
 
 
 def frame_geometry(scene, program, draws, renderer, cull) -> list:
@@ -183,18 +191,19 @@ def frame_geometry(scene, program, draws, renderer, cull) -> list:
         clip_stage(stage)
         rows = stage.tris[:stage.stats.triangles_clipped].copy()  # setup compacts them in place
         setup_stage(stage, width, height)
-        source, corners = clip_sources(stage, rows)
-        source, corners = setup_sources(stage, rows, source, corners, width, height)
-        out.append(DrawGeometry(d, p, stage, source, corners))
+        source, clipped = clip_sources(stage, rows)
+        row, swapped = setup_rows(stage, rows, width, height)
+        out.append(DrawGeometry(d, p, stage, source[row], row, swapped, clipped))
     return out
 
 
 def clip_sources(d: Draw, rows: np.ndarray):
     """For each triangle the clip stage made (``rows``, its vertex indices), the index of
-    the triangle it came from, and its vertices' weights over that triangle's vertices.
-    The clip stage's choices are made again: outcodes (as clip.outcode) for the triangles
-    it passes on or drops, and clip_triangles itself on each clipped one alone, with the
-    identity as its varyings, which it interpolates into the new vertices' weights."""
+    the triangle it came from; and, for those clipping made, their vertices' weights over
+    that triangle's vertices.  The clip stage's choices are made again: outcodes (as
+    clip.outcode) for the triangles it passes on or drops, and clip_triangles itself on
+    each clipped one alone, with the identity as its varyings, which it interpolates into
+    the new vertices' weights."""
     n = d.vertices.shape[0]
     tri = d.indices.reshape(-1, 3).astype(np.int64)
     valid = (tri < n).all(axis=1)
@@ -214,16 +223,18 @@ def clip_sources(d: Draw, rows: np.ndarray):
     source = np.repeat(np.arange(len(tri)), counts)
     if len(source) != len(rows):
         raise RuntimeError(f"pixel history: {len(source)} triangles out of clipping, the clip stage made {len(rows)}")
-    corners = np.zeros((len(source), 3, 3))
-    corners[:] = np.eye(3)
+    passed = inside[source]
+    same = np.array_equal(rows[passed], tri[source[passed]])
     starts = np.cumsum(counts) - counts
+    clipped = {}
     for t, local in made.items():
-        corners[starts[t]:starts[t] + len(local)] = local
-    # the original vertices a clip-stage triangle kept are the ones its weights point at
-    kept = rows < n
-    if not np.array_equal(np.einsum("rkj,rj->rk", corners, tri[source])[kept], rows[kept]):
+        for r, weights in enumerate(local, start=starts[t]):
+            clipped[int(r)] = weights
+            kept = rows[r] < n  # the original vertices it kept are the ones its weights point at
+            same &= np.array_equal((weights @ tri[t])[kept], rows[r][kept])
+    if not same:
         raise RuntimeError("pixel history: the clip stage's triangles are not the ones expected")
-    return source, corners
+    return source, clipped
 
 
 def clip_alone(d: Draw, corners) -> np.ndarray:
@@ -238,10 +249,10 @@ def clip_alone(d: Draw, corners) -> np.ndarray:
     return weights[tris[:n_tris]].astype(np.float64)
 
 
-def setup_sources(d: Draw, rows, source, corners, width, height):
-    """Narrow the clip stage's ``source`` and ``corners`` to the triangles setup kept, as
+def setup_rows(d: Draw, rows, width, height):
+    """Which of the clip stage's triangles (``rows``) setup kept, in order, as
     setup.setup_triangles chooses them (zero area, back faces when culling, no pixel
-    centre in the box), with vertices 1 and 2 swapped where it swapped them."""
+    centre in the box), and whether it swapped their vertices 1 and 2."""
     xy = d.triangles.win_xy[rows].astype(np.int64)  # (T, 3, 2)
     x0, y0, x1, y1, x2, y2 = xy[:, 0, 0], xy[:, 0, 1], xy[:, 1, 0], xy[:, 1, 1], xy[:, 2, 0], xy[:, 2, 1]
     area2 = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
@@ -251,12 +262,10 @@ def setup_sources(d: Draw, rows, source, corners, width, height):
     last = np.minimum((hi - HALF_PIXEL) >> SUBPIXEL_BITS, [width - 1, height - 1])
     keep &= (first <= last).all(axis=1)
     swap = area2 < 0
-    order = np.where(swap[:, None], [0, 2, 1], [0, 1, 2])
-    vid = np.take_along_axis(rows, order, axis=1)[keep]
-    corners = np.take_along_axis(corners, order[:, :, None], axis=1)[keep]
+    vid = np.take_along_axis(rows, np.where(swap[:, None], [0, 2, 1], [0, 1, 2]), axis=1)[keep]
     if len(vid) != d.kept or not np.array_equal(vid, d.triangles.vid[:d.kept]):
         raise RuntimeError("pixel history: the set-up triangles are not the ones expected")
-    return source[keep], corners
+    return np.flatnonzero(keep), swap[keep]
 
 
 def covering_fragments(frame, px, py) -> list:
@@ -276,7 +285,7 @@ def covering_fragments(frame, px, py) -> list:
             depth = z if passes else depth
             d = g.draw
             fragments.append(Fragment(d.object or d.name, d.name, d.first_triangle + int(g.source[t]),
-                                      tuple(np.asarray(weights, np.float64) @ g.corners[t]), float(z),
+                                      tuple(np.asarray(weights, np.float64) @ g.corners(t)), float(z),
                                       "pass" if passes else "fail", k, int(t), weights))
     return fragments
 
@@ -470,17 +479,17 @@ def history_text(h: PixelHistory) -> str:
                      f"{f.depth:.6f}  {f.depth_test}{mark}")
     w = h.winner
     lines.append(f"winner: {w.part}, triangle {w.triangle}")
-    rows = [(name, _vec(v)) for name, v in w.varyings.items()]
+    rows = [(f"v.{name}", _vec(v)) for name, v in w.varyings.items()]  # as the fragment shader reads them
     if w.ambient is not None:
-        how = " (per vertex, interpolated)" if h.shading == "gouraud" else ""
+        how = "  (per vertex, interpolated)" if h.shading == "gouraud" else ""
         rows += [("ambient", _vec(w.ambient) + how), ("diffuse", _vec(w.diffuse) + how),
                  ("specular", _vec(w.specular) + how)]
     if w.texel is not None:
         rows.append(("texel", f"{_vec(w.texel)}  (mip level {w.mip_level:.2f})"))
     if h.terms_colour is not None:
         rows.append(("terms", f"(ambient + diffuse + specular) * texel = {_rgb8(h.terms_colour)}"))
-    rows.append(("colour", f"{_rgb8(w.colour)}  (the image: {_rgb8(h.image_colour)})"))
-    lines += [f"  {name:<10}  {text}" for name, text in rows]
+    rows.append(("final", f"{_rgb8(w.colour)}  (the image: {_rgb8(h.image_colour)})"))
+    lines += [f"  {name:<11}  {text}" for name, text in rows]
     return "\n".join(lines) + _reference_line(h)
 
 
@@ -488,7 +497,7 @@ def _reference_line(h: PixelHistory) -> str:
     if h.reference_colour is None:
         return ""
     diff = " ".join(f"{int(d):+d}" for d in np.subtract(h.reference_colour, h.image_colour))
-    return f"\n  {'OpenGL':<10}  {_rgb8(h.reference_colour)}  (minus the image: {diff})"
+    return f"\n  {'OpenGL':<11}  {_rgb8(h.reference_colour)}  (minus the image: {diff})"
 
 
 def overlay_text(h: PixelHistory, most=8) -> str:
@@ -506,11 +515,11 @@ def overlay_text(h: PixelHistory, most=8) -> str:
         lines.append(f"{i + 1}  {f.part} #{f.triangle}\t{f.depth_test}  z {f.depth:.6f}"
                      + ("  <- winner" if i == last_pass else ""))
     w = h.winner
-    lines += [f"{name}\t{_vec(v, 3, sep)}" for name, v in w.varyings.items()]
+    lines += [f"v.{name}\t{_vec(v, 3, sep)}" for name, v in w.varyings.items()]
     for name in ("ambient", "diffuse", "specular"):
         if getattr(w, name) is not None:
             lines.append(f"{name}\t{_vec(getattr(w, name), 3, sep)}")
     if w.texel is not None:
         lines.append(f"texel\t{_vec(w.texel, 3, sep)}  (mip level {w.mip_level:.2f})")
-    lines.append(f"colour\t{_rgb8(w.colour, ', ')}  (the image: {_rgb8(h.image_colour, ', ')})")
+    lines.append(f"final\t{_rgb8(w.colour, ', ')}  (the image: {_rgb8(h.image_colour, ', ')})")
     return "\n".join(lines)

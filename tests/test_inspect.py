@@ -215,8 +215,7 @@ def test_the_winner_barycentrics_rebuild_its_varyings_through_clipping(tmp_path,
         f = h.fragments[0]
         rebuilt = np.asarray(f.barycentrics) @ world[corners[f.triangle]]
         assert rebuilt == pytest.approx(h.winner.varyings["world_pos"], abs=2e-3), (x, y)
-    geometry = frame_geometry(scene, PHONG, draws, renderer, CULL_NONE)[0]
-    assert not np.isin(geometry.corners, (0.0, 1.0)).all(), "nothing was clipped"
+    assert frame_geometry(scene, PHONG, draws, renderer, CULL_NONE)[0].clipped, "nothing was clipped"
 
 
 # --- the command ------------------------------------------------------------------------
@@ -250,7 +249,8 @@ def test_inspect_text(tmp_path, capsys):
     assert lines[0] == "pixel 10,10 of 64x48 (gouraud): 8 fragments, in draw order"
     assert lines[2].split()[:2] == ["1", "quad0"] and lines[2].endswith("pass  <- winner")
     assert all(line.rstrip().endswith("fail") for line in lines[3:10])
-    assert "colour      200 30 30  (the image: 200 30 30)" in out
+    assert "  final        200 30 30  (the image: 200 30 30)" in lines
+    assert lines[11].startswith("  v.uv ") and lines[12].startswith("  v.colour ")
 
 
 @pytest.mark.parametrize("pixel,message", [

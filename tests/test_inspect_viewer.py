@@ -81,7 +81,7 @@ def test_the_overlay_text_of_a_history(tmp_path):
     z = [f"{f.depth:.6f}" for f in h.fragments]
     assert lines[2:5] == [f"6  quad5 #0\tpass  z {z[5]}", f"7  quad6 #0\tpass  z {z[6]}",
                           f"8  quad7 #0\tpass  z {z[7]}  <- winner"]
-    assert lines[-1] == "colour\t250, 250, 250  (the image: 250, 250, 250)"
+    assert lines[-1] == "final\t250, 250, 250  (the image: 250, 250, 250)"
 
 
 # --- under Xvfb --------------------------------------------------------------------------
