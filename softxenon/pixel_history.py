@@ -33,7 +33,7 @@ from softxenon import scene as scenes
 from softxenon.errors import SoftxenonError
 from softxenon.raster import program as programs
 from softxenon.raster.bands import BANDS, Bins, band_layout
-from softxenon.raster.clip import NON_FINITE, clip_triangles
+from softxenon.raster.clip import MAX_POLY, N_PLANES, NON_FINITE, clip_triangles
 from softxenon.raster.conventions import DEPTH_CLEAR, GUARD_BAND, HALF_PIXEL, SUBPIXEL, SUBPIXEL_BITS, W_EPSILON
 from softxenon.raster.frame import Workers
 from softxenon.raster.framebuffer import Planes
@@ -148,7 +148,7 @@ def pixel_history(scene: scenes.Scene, x: int, y: int, program=None, cull_back=F
                            tuple(int(c) for c in image[y, x]))
     if passed:
         history.winner, history.terms_colour = explain(frame[passed[-1].draw], passed[-1], px, py, (width, height))
-    if reference and program in BUILTIN.values():
+    if reference and program is BUILTIN[scene.shading]:  # what the GL renderer draws
         history.reference_colour = reference_colour(scene, draws, x, y, cull_back)
     return history
 
@@ -205,7 +205,7 @@ def clip_sources(d: Draw, rows: np.ndarray):
     each clipped one alone, with the identity as its varyings, which it interpolates into
     the new vertices' weights."""
     n = d.vertices.shape[0]
-    tri = d.indices.reshape(-1, 3).astype(np.int64)
+    tri = d.indices[:d.indices.shape[0] // 3 * 3].reshape(-1, 3).astype(np.int64)
     valid = (tri < n).all(axis=1)
     x, y, z, w = d.clip[:n].T
     g = GUARD_BAND
@@ -240,12 +240,15 @@ def clip_sources(d: Draw, rows: np.ndarray):
 def clip_alone(d: Draw, corners) -> np.ndarray:
     """The triangles clipping makes of one triangle (its 3 vertex indices): (k, 3, 3), each
     new triangle's vertices' weights over the original three."""
-    clip = np.zeros((3 + 16, 4))
+    room = 3 + 2 * N_PLANES  # each plane adds at most two vertices
+    clip = np.zeros((room, 4))
     clip[:3] = d.clip[corners]
-    weights = np.zeros((3 + 16, 3), np.float32)
+    weights = np.zeros((room, 3), np.float32)
     weights[:3] = np.eye(3)
-    tris = np.zeros((16, 3), np.int32)
+    tris = np.zeros((MAX_POLY, 3), np.int32)  # a fan of at most MAX_POLY - 2
     n_tris, _ = clip_triangles(np.arange(3, dtype=d.indices.dtype), 3, clip, weights, tris)
+    if n_tris < 0:
+        raise RuntimeError("pixel history: clipping one triangle needed more room than it can")
     return weights[tris[:n_tris]].astype(np.float64)
 
 
@@ -369,7 +372,7 @@ def shade_again(g: DrawGeometry, t, px, py, size) -> tuple:
     planes = Planes(np.zeros((height, width), np.uint32), np.full((height, width), DEPTH_CLEAR, np.float32),
                     np.zeros((height, width), np.int64))
     planes.ids[py, px] = (TOKEN << 32) | t
-    _, band_rows = band_layout.py_func(height)
+    _, band_rows = getattr(band_layout, "py_func", band_layout)(height)  # plain Python: no compile
     starts = np.zeros(BANDS + 1, np.int64)
     starts[py // band_rows + 1:] = 1  # the pixel's band lists the triangle, the others nothing
     bins = Bins(starts, np.array([t], np.int32), np.array([px, py, px, py], np.int64))

@@ -218,6 +218,52 @@ def test_the_winner_barycentrics_rebuild_its_varyings_through_clipping(tmp_path,
     assert frame_geometry(scene, PHONG, draws, renderer, CULL_NONE)[0].clipped, "nothing was clipped"
 
 
+@pytest.mark.parametrize("seed,cull", [(1, False), (2, True), (3, False)])
+def test_every_pixel_of_random_triangles_matches_the_pipeline(seed, cull):
+    """Random triangles around the camera (some behind it, some cut by the near plane or
+    the guard band, both windings), every pixel of a 40 x 30 frame: the passes the history
+    counts for each draw are the pipeline's own DrawStats.depth_passed, and each winner
+    is the pixel's tag, depth and colour."""
+    from softxenon.scene import Camera, Draw, MaterialParams, Scene
+    from softxenon.textures import checker_texture
+
+    rng = np.random.default_rng(seed)
+    scene = Scene(size=(40, 30), camera=Camera(position=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), near=0.5,
+                                               far=20.0))
+    texture = checker_texture()
+    draws = []
+    for k in range(4):
+        v = np.zeros((9, 8), np.float32)
+        v[:, 0:2] = rng.uniform(-6, 6, (9, 2))
+        v[:, 2] = rng.uniform(-12, 2, 9)
+        v[:, 3:5] = rng.uniform(0, 3, (9, 2))
+        v[:, 5:8] = rng.normal(size=(9, 3))
+        draws.append(Draw(f"d{k}", v, rng.permutation(9).astype(np.uint32), np.eye(4), MaterialParams(), texture,
+                          ("nearest", "linear", "mipmap")[k % 3]))
+    renderer = Renderer()
+    image = renderer.render(scene, cull_back=cull, draws=draws)
+    fb = renderer.pipeline.framebuffer
+    passes = [0] * len(draws)
+    for y in range(30):
+        for x in range(40):
+            h = pixel_history(scene, x, y, cull_back=cull, renderer=renderer, draws=draws, image=image,
+                              reference=False)
+            tag = int(fb.ids[29 - y, x])
+            passed = [f for f in h.fragments if f.depth_test == "pass"]
+            for f in passed:
+                passes[f.draw] += 1
+            if not passed:
+                assert tag == 0, (x, y)
+                continue
+            last = passed[-1]
+            assert (tag >> 32, tag & 0xFFFFFFFF) == (last.draw + 1, last.setup), (x, y)
+            assert np.float32(last.depth) == fb.depth[29 - y, x], (x, y)
+            assert h.winner.colour == h.image_colour, (x, y)
+            assert np.abs(np.subtract(h.terms_colour, h.image_colour)).max() <= 1, (x, y)
+    assert passes == [stats.depth_passed for _, stats in renderer.last_stats]
+    assert sum(passes) > 300  # most of the frame is covered, often more than once
+
+
 # --- the command ------------------------------------------------------------------------
 
 def test_inspect_json(tmp_path, capsys):
