@@ -1,9 +1,26 @@
 """Shared by the tests: where the repository and its vendored test data are."""
 
+import os
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "tests" / "data" / "models"  # real-world OBJ models, see tests/data/README.md
+_gl_reasons = {}
+
+
+def need_gl(backend="egl"):
+    """Skip the test when this machine has no OpenGL ``backend`` stack; fail it on CI,
+    which must have one."""
+    from softxenon.gl import context as glcontext
+    if backend not in _gl_reasons:
+        _gl_reasons[backend] = glcontext.available(backend)
+    reason = _gl_reasons[backend]
+    if reason is not None:
+        if os.environ.get("CI"):
+            pytest.fail(f"CI must have an OpenGL {backend} stack: {reason}")
+        pytest.skip(reason)
 
 # A shader file whose fragment shader returns one flat colour: the reload tests edit it.
 # The same text for the same colour everywhere, so its kernels compile once per machine

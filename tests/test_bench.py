@@ -9,9 +9,9 @@ import os
 import numpy as np
 import pytest
 
+from conftest import need_gl
 from softxenon import bench
 from softxenon.cli import main
-from softxenon.gl import context as glcontext
 
 
 def test_uv_sphere_mesh():
@@ -53,11 +53,7 @@ def test_gouraud_cases_light_per_vertex():
 
 @pytest.mark.gl
 def test_bench_json_quick_case(capsys):
-    reason = glcontext.available("egl")
-    if reason is not None:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI must have an OpenGL egl stack: {reason}")
-        pytest.skip(reason)
+    need_gl("egl")
     assert main(["bench", "--case", "sphere_1k_640", "--frames", "2", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     [row] = result["cases"]

@@ -4,32 +4,20 @@ Skipped only when no GL stack can be made here; on CI (the CI environment variab
 the Debian packages are installed, so a missing stack is a failure there, not a skip.
 """
 
-import os
-
 import numpy as np
 import pytest
 
+from conftest import need_gl
 from softxenon.gl import context as glcontext
 from softxenon.gl.cases import GL_REPRODUCE_LEVELS, load_cases
 
 pytestmark = pytest.mark.gl
 CASES = load_cases()
-_reasons = {}
-
-
-def need(backend):
-    if backend not in _reasons:
-        _reasons[backend] = glcontext.available(backend)
-    reason = _reasons[backend]
-    if reason is not None:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI must have an OpenGL {backend} stack: {reason}")
-        pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")
 def gl():
-    need("egl")
+    need_gl("egl")
     from softxenon.gl import GLRenderer
 
     renderer = GLRenderer("egl")
@@ -101,7 +89,7 @@ def test_opengl_reproduces_the_committed_image(gl, case):
 
 
 def test_osmesa_matches_egl(gl):
-    need("osmesa")
+    need_gl("osmesa")
     from softxenon.gl import GLRenderer
 
     case = next(c for c in CASES if c.name == "checker_grazing_mipmap")

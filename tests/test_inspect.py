@@ -5,11 +5,11 @@ against the rendered image and framebuffer of the Xenon scene."""
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 import pytest
 
+from conftest import need_gl
 from softxenon.cli import main
 from softxenon.pixel_history import frame_geometry, history_text, pixel_history
 from softxenon.raster.setup import CULL_NONE
@@ -325,13 +325,7 @@ def test_a_missing_scene_is_one_line_and_status_2(tmp_path, capsys):
 
 @pytest.mark.gl
 def test_the_reference_colour_is_close_to_the_image(tmp_path):
-    from softxenon.gl import context as glcontext
-
-    reason = glcontext.available("egl")
-    if reason is not None:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI must have an OpenGL egl stack: {reason}")
-        pytest.skip(reason)
+    need_gl("egl")
     h = pixel_history(load_scene(write_quads(tmp_path, BACK_TO_FRONT)), 32, 24)
     assert h.reference_colour == h.image_colour == COLOURS[7]
     scene = load_scene(DEFAULT_SCENE).with_options(size=(400, 300))
