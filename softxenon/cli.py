@@ -21,6 +21,7 @@ from softxenon.raster.target import ISAS, IsaError, choose_target
 COMMANDS = {
     "view": ("softxenon.viewer.app", "open the interactive viewer (the default command)"),
     "render": ("softxenon.commands.render", "render a scene or OBJ headless to a PNG"),
+    "serve": ("softxenon.serve.command", "the viewer in a web browser, for machines with no display"),
     "reference": ("softxenon.gl.command", "render the same scene through real OpenGL (Mesa)"),
     "compare": ("softxenon.compare", "compare two images: PSNR, error shares, diff heat-map"),
     "info": ("softxenon.info", "print what an OBJ file holds"),
@@ -44,7 +45,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 # the commands that compile kernels, and so take --isa
-COMPILING = ("view", "render", "stages", "bench")
+COMPILING = ("view", "serve", "render", "stages", "bench")
 
 
 def _isa_from(argv: list[str]) -> str | None:

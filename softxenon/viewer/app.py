@@ -30,7 +30,6 @@ import hashlib
 import json
 import os
 import sys
-import threading
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -212,37 +211,17 @@ def run(args) -> int:
 
 
 def _load(args, renderer, window, events, hook):
-    """(scene, draws): the scene's meshes and textures read in a thread (the loader's
-    kernels release the GIL) while this thread keeps the window responsive and shows how
-    far the load got; None if the window is closed first."""
-    from softxenon import progress
-    from softxenon.scene import load_scene_or_obj, prepare
+    """(scene, draws): the scene's meshes and textures read in a thread (loading.SceneLoad)
+    while this thread keeps the window responsive and shows how far the load got; None
+    if the window is closed first."""
+    from softxenon.viewer.loading import SceneLoad
 
-    result, told = {}, {}
-
-    def load():
-        try:
-            renderer.wait_for_loader()
-            scene = load_scene_or_obj(args.scene).with_options(size=args.size, shading=args.shading)
-            result["loaded"] = scene, prepare(scene, renderer.resources)
-        except BaseException as exc:  # noqa: BLE001 - raised again in the window's thread
-            result["error"] = exc
-
-    progress.listen(lambda label, fraction: told.update(now=(label, fraction)))
-    thread = threading.Thread(target=load, name="softxenon-load", daemon=True)
-    start, shown = time.perf_counter(), None
-    thread.start()
+    load, shown = SceneLoad(renderer, args.scene, args.size, args.shading), None
     try:
-        while thread.is_alive():
+        while load.loading:
             if window.should_close() or events.quit:
                 return None
-            if renderer.compiling_loader():
-                text = f"softxenon: compiling the OBJ loader... {time.perf_counter() - start:.0f} s"
-            elif "now" in told:
-                label, fraction = told["now"]
-                text = f"softxenon: {label}: {100 * fraction:.0f}%"
-            else:
-                text = "softxenon: loading the scene..."
+            text = load.text()
             picture = (text, window.framebuffer_size())
             if picture != shown:
                 frame = gl_rows(_splash(*picture[1], text))
@@ -252,11 +231,8 @@ def _load(args, renderer, window, events, hook):
                 shown = picture
             window.poll(0.05)
     finally:
-        progress.listen(None)
-    thread.join()
-    if "error" in result:
-        raise result["error"]
-    return result["loaded"]
+        load.stop_listening()
+    return load.result()
 
 
 def _frames(args, scene, state, window, hook, renderer, draws) -> int:

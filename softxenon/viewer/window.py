@@ -20,7 +20,7 @@ import numpy as np
 
 from softxenon.errors import SoftxenonError
 
-HINT = "to render without a window, use `softxenon render -o image.png`"
+HINT = "to view it in a web browser instead, use `softxenon serve`; to render without a window, `softxenon render -o image.png`"
 
 
 def gl_rows(image: np.ndarray) -> np.ndarray:

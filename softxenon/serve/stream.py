@@ -1,0 +1,187 @@
+"""The frame loop of ``softxenon serve``: the shared state -> CPU frames -> JPEG or PNG
+messages for the pages, as the GLFW viewer's loop turns its state into window frames.
+
+Each turn: :func:`controls.update` with the time since the last (the held keys, per
+second), then, if anything a frame depends on changed and some page can take a frame,
+:func:`controls.apply_to_scene` and one render and encode, in a worker thread (the
+pipeline's kernels and Pillow's encoders release the GIL, so the pages' messages are read
+meanwhile).  Nothing changes, or every page still has a frame on its way: nothing is
+rendered.  No frame waits for numba: until a shading's programs are ready (compiled in
+worker processes, softxenon.warmup), the frames keep the shading they have.
+
+A frame message is binary: 4 bytes (big-endian) giving the length of a JSON header, the
+header (``{"type": "frame", "frame": n, "format": "jpeg", "width": w, "height": h}``),
+then the image file.  A screenshot is the same with ``"type": "screenshot"`` and a PNG.
+The readout goes as a text message of its own (``{"type": "status", ...}``), whenever it
+changes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import struct
+import sys
+import time
+
+from softxenon.serve.session import Frame, Session
+from softxenon.viewer import controls, overlay
+from softxenon.viewer.app import FrameRate
+
+IDLE_WAIT = 0.25  # seconds between turns with nothing to do (the readout's refresh)
+HELD_WAIT = 0.02  # ... while a key is held that changes nothing (R alone)
+
+
+def encode(image, lossless: bool = False, quality: int = 90) -> bytes:
+    """A top-down (H, W, 3) uint8 image as a JPEG file (or PNG, lossless and fast to write)."""
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    if lossless:
+        Image.fromarray(image).save(buffer, format="PNG", compress_level=1)
+    else:
+        Image.fromarray(image).save(buffer, format="JPEG", quality=quality)
+    return buffer.getvalue()
+
+
+def message(header: dict, data: bytes = b"") -> bytes:
+    """A binary message: the header's length, the header as JSON, then ``data``."""
+    head = json.dumps(header).encode()
+    return struct.pack(">I", len(head)) + head + data
+
+
+def unpack(payload: bytes) -> tuple[dict, bytes]:
+    """The inverse of :func:`message`."""
+    (n,) = struct.unpack(">I", payload[:4])
+    return json.loads(payload[4:4 + n]), payload[4 + n:]
+
+
+def screenshot_name() -> str:
+    return f"softxenon-{time.strftime('%Y%m%d-%H%M%S')}.png"
+
+
+class Stream:
+    """The frame loop for one :class:`Session`: :meth:`run` until cancelled.  ``load`` is
+    a softxenon.viewer.loading.SceneLoad (or anything with ``loading``, ``text()`` and
+    ``result()``); its scene is shown at its own size."""
+
+    def __init__(self, session: Session, renderer, load, speed=None, lossless=False, quality=90):
+        self.session, self.renderer, self.load = session, renderer, load
+        self.speed, self.lossless, self.quality = speed, lossless, quality
+        self.format = "png" if lossless else "jpeg"
+        self.latest: Frame | None = None  # the newest frame, what a page that is free gets
+        self.image = None                  # its pixels (top-down RGB), for screenshots
+        self.status = json.dumps({"type": "status", "readout": None, "loading": "starting"})
+        self.listeners = {}                # Client -> asyncio.Event: something new for it
+        self.scene = self.draws = None
+        self.frames, self.render_time, self.encode_time = 0, 0.0, 0.0
+        self._wake = asyncio.Event()
+
+    # --- for the server's connections --------------------------------------------------
+    def wake(self) -> None:
+        """A page's message came: look at the state now rather than after IDLE_WAIT."""
+        self._wake.set()
+
+    def listen(self, client) -> asyncio.Event:
+        self.listeners[client] = event = asyncio.Event()
+        event.set()  # the status and the newest frame, at once
+        return event
+
+    def forget(self, client) -> None:
+        self.listeners.pop(client, None)
+
+    def _notify(self, clients=None) -> None:
+        for client, event in self.listeners.items():
+            if clients is None or client in clients:
+                event.set()
+
+    def _set_status(self, **status) -> None:
+        text = json.dumps({"type": "status", **status})
+        if text != self.status:
+            self.status = text
+            self._notify()
+
+    async def _sleep(self, seconds) -> None:
+        try:
+            await asyncio.wait_for(self._wake.wait(), seconds)
+        except asyncio.TimeoutError:
+            pass
+        self._wake.clear()
+
+    # --- the loop ---------------------------------------------------------------------
+    async def run(self) -> None:
+        while self.load.loading:
+            self._set_status(readout=None, loading=self.load.text())
+            await self._sleep(0.1)
+        self.load.stop_listening()
+        self.scene, self.draws = self.load.result()
+        self.session.state = controls.from_scene(self.scene, speed=self.speed)
+        await self._frames(self.session.state)
+
+    async def _frames(self, state) -> None:
+        from softxenon.shaders import BUILTIN
+
+        rate = FrameRate()
+        drawn = waiting_since = last_key = None
+        fps, fps_at = None, 0.0
+        previous = time.perf_counter()
+        while True:
+            now = time.perf_counter()
+            controls.update(state, now - previous)
+            previous = now
+            await self._screenshots()
+            # no frame waits for a compile: until the state's shading is ready, frames keep
+            # the one they have (before the first: none, and the readout says why)
+            if self.renderer.ready(BUILTIN[state.shading], self.draws):
+                drawn, waiting_since = state.shading, None
+            else:
+                waiting_since = waiting_since or now
+            compiling = (None if waiting_since is None else
+                         f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
+            key = (controls.render_key(state), drawn)
+            rendered = drawn is not None and key != last_key and self.session.anyone_ready()
+            if rendered:
+                controls.apply_to_scene(state, self.scene, self.draws)
+                seconds = await asyncio.to_thread(self._render, BUILTIN[drawn])
+                rate.add(seconds)
+                last_key = key
+                self._notify()
+            if rate.fps is None or fps is None or now - fps_at >= 0.25:
+                fps, fps_at = rate.fps, now  # the readout's figure, 4 times a second
+            self._set_status(readout=overlay.readout_text(state, fps, drawn, compiling), loading=None,
+                             help=state.help_visible, mouse_look=state.mouse_look, looking=state.looking,
+                             clients=len(self.session.clients))
+            if not rendered:
+                await self._sleep(HELD_WAIT if state.held or compiling else IDLE_WAIT)
+
+    def _render(self, program) -> float:
+        """One frame rendered and encoded (in a worker thread); the render's seconds."""
+        start = time.perf_counter()
+        image = self.renderer.render(self.scene, program=program, draws=self.draws)
+        rendered = time.perf_counter()
+        data = encode(image, self.lossless, self.quality)
+        self.frames += 1
+        if self.frames > 1:  # the first frame loads the compiled shaders: not counted
+            self.render_time += rendered - start
+            self.encode_time += time.perf_counter() - rendered
+        h, w = image.shape[:2]
+        header = {"type": "frame", "frame": self.frames, "format": self.format, "width": w, "height": h}
+        self.image, self.latest = image, Frame(self.frames, message(header, data))
+        return rendered - start
+
+    async def _screenshots(self) -> None:
+        """P pressed on a page: that page gets the frame without the readout, as a PNG."""
+        for client in list(self.session.clients):
+            if "screenshot" in client.requests and self.image is not None:
+                data = await asyncio.to_thread(encode, self.image, True)
+                client.outbox.append(message({"type": "screenshot", "name": screenshot_name()}, data))
+                self._notify([client])
+            client.requests.clear()
+
+    def report(self) -> None:
+        """On exit: the frames sent and what the encoding added to rendering them."""
+        if self.frames > 1 and self.render_time > 0:
+            r, e = (1000 * t / (self.frames - 1) for t in (self.render_time, self.encode_time))
+            print(f"softxenon: {self.frames} frames rendered, {r:.1f} ms each, {self.format.upper()} "
+                  f"encoding {e:.1f} ms more ({100 * e / r:.0f} % of the render)", file=sys.stderr, flush=True)
