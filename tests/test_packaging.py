@@ -99,8 +99,9 @@ def test_the_wheel_renders_the_bundled_scene_installed_outside_the_checkout(tmp_
     data = [f"softxenon/assets/{p.relative_to(REPO / 'assets').as_posix()}"
             for p in (REPO / "assets").rglob("*") if p.is_file()]
     data += [f"softxenon/{p.relative_to(REPO / 'softxenon').as_posix()}"
-             for p in (REPO / "softxenon").rglob("*.glsl")]
+             for pattern in ("*.glsl", "*.html", "*.js") for p in (REPO / "softxenon").rglob(pattern)]
     assert "softxenon/assets/xenon/scene.toml" in data and "softxenon/assets/light.obj" in data
+    assert "softxenon/serve/page.html" in data and "softxenon/serve/viewer.js" in data  # softxenon serve's page
     assert sorted(set(data) - names) == []
 
     # its dependencies at the versions this suite runs with (requirements.lock's, under
