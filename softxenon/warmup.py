@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import atexit
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -107,6 +108,9 @@ def compile_program(program, filter: str, draw: bool = False) -> None:
 def _worker() -> int:
     """Jobs from stdin, one a line ("phong mipmap", "draw phong mipmap" or "loader"),
     until it closes; one line on stdout after each: "done", or "error: what went wrong"."""
+    # Ctrl+C in a terminal reaches the whole process group: the parent stops its workers
+    # (Warmup.close), and a worker must not print a traceback meanwhile
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     for line in sys.stdin:
         words = line.split()
         try:
