@@ -131,12 +131,14 @@ class Session:
 
     def release(self, client: Client) -> None:
         """Let go of everything ``client`` holds (its page lost focus: the key-ups will
-        not come), as controls.focus_lost does for the window, but not what other pages
-        hold."""
+        not come) but not what other pages hold; with no other page holding anything,
+        that is controls.focus_lost, as for the window."""
         for name in sorted(client.held):
             self._key(client, name, False)
         for button in sorted(client.buttons):
             self._button(client, button, False)
+        if self.state is not None and not any(c.held or c.buttons for c in self.clients if c is not client):
+            controls.focus_lost(self.state)
 
     def _key(self, client, name, down):
         if self.state is None:  # still loading: nothing to drive yet
