@@ -13,7 +13,7 @@ is, and the wheel's raw delta: :mod:`softxenon.serve.keys` translates them)::
     {"type": "button", "button": 2, "down": true}       a mouse button (2: the right one)
     {"type": "move", "dx": 4, "dy": -1}                 the mouse moved (while looking)
     {"type": "blur"}                                    the page lost focus
-    {"type": "ack", "frame": 12}                        frame 12 is on the page's canvas
+    {"type": "ack", "frame": 12}                        frame 12 has come
 
 Frames go out with backpressure (:meth:`Client.next_frame`): a page has at most one
 frame on its way; any frame made meanwhile is not sent to it, only the newest once it

@@ -4,8 +4,9 @@
 // Out, one small JSON message per event (softxenon/serve/session.py lists them): a key's
 // KeyboardEvent.code, down or up (repeats not sent); the wheel's raw delta; mouse buttons;
 // mouse moves while looking; "blur" when the page loses focus (nothing stays held); and
-// an "ack" once a frame is on the canvas: the server sends no frame before that, so a
-// slow link lowers the frame rate and nothing queues.
+// an "ack" once a frame has come: the server sends no frame before that, so a slow link
+// lowers the frame rate and nothing queues (and a frame that comes while the one before
+// is still being decoded replaces any other waiting: only the newest is drawn).
 // In: "hello" (the codes the server takes, the help's rows), "status" (the readout),
 // and binary frames: a 4-byte header length, a JSON header, then a JPEG or PNG file.
 "use strict";
@@ -69,7 +70,10 @@
     }
   }
 
-  async function onBinary(buffer) {
+  let drawing = false;  // a frame is being decoded and drawn
+  let next = null;      // the frame that came meanwhile: only the newest is kept
+
+  function onBinary(buffer) {
     const length = new DataView(buffer).getUint32(0);
     const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, length)));
     const png = header.type === "screenshot" || header.format === "png";
@@ -78,17 +82,30 @@
       download(file, header.name);
       return;
     }
-    const bitmap = await createImageBitmap(file, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
-    if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
-      canvas.width = bitmap.width;
-      canvas.height = bitmap.height;
-    }
-    context.drawImage(bitmap, 0, 0);
-    bitmap.close();
+    // taken: the server may send the next one, which renders while this one decodes
     send({ type: "ack", frame: header.frame });
     received.push([performance.now(), buffer.byteLength]);
-    Object.assign(window.softxenon, { frames: window.softxenon.frames + 1, frame: header.frame,
-      bytes: window.softxenon.bytes + buffer.byteLength });
+    window.softxenon.bytes += buffer.byteLength;
+    next = { header, file };
+    if (!drawing) draw();
+  }
+
+  async function draw() {
+    drawing = true;
+    while (next) {
+      const { header, file } = next;
+      next = null;
+      const bitmap = await createImageBitmap(file, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+      if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
+        canvas.width = bitmap.width;
+        canvas.height = bitmap.height;
+      }
+      context.drawImage(bitmap, 0, 0);
+      bitmap.close();
+      window.softxenon.frames += 1;
+      window.softxenon.frame = header.frame;  // the frame on the canvas
+    }
+    drawing = false;
   }
 
   function download(file, name) {
