@@ -10,7 +10,6 @@ from __future__ import annotations
 import asyncio
 import secrets
 import socket
-import sys
 
 from softxenon.errors import SoftxenonError
 
