@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import atexit
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -121,6 +122,9 @@ def _worker() -> int:
     each: "done", or "error: what went wrong" (for a shader file: "file.py:LINE: reason")."""
     from softxenon import shaderfile
 
+    # Ctrl+C in a terminal reaches the whole process group: the parent stops its workers
+    # (Warmup.close), and a worker must not print a traceback meanwhile
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     for line in sys.stdin:
         head, _, filter = line.strip().rpartition(" ")
         draw = head.startswith("draw ")
