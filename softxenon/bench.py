@@ -34,6 +34,10 @@ Outside the table (selected by ``--case`` like the rest):
     counted).  It needs an X display: ``$DISPLAY``, or else a private Xvfb that the bench
     starts for the measurement and stops afterwards; with neither it says so and skips.
 
+``serve``
+    the browser viewer's frame rate at 800x600, Phong, in a local headless Chromium, and its
+    encode time as a share of the render (softxenon/servebench.py); beside the ``viewer``
+    case's Phong figure when both run.
 ``load``
     OBJ loading against trimesh (softxenon/loadbench.py).
 """
@@ -170,7 +174,7 @@ def all_cases(scale: float = 1.0) -> list[Case]:
     return cases
 
 
-EXTRAS = ("startup_warm", "startup_cold", "memory_1m", "viewer", "load")
+EXTRAS = ("startup_warm", "startup_cold", "memory_1m", "viewer", "serve", "load")
 
 
 # --- measuring -----------------------------------------------------------------------------
@@ -469,6 +473,9 @@ def format_table(result) -> str:
                        + (f"{e['peak_mb']:.0f} MB" if "peak_mb" in e else f"failed: {e['error']}"))
     if "viewer" in extra:
         out.append(format_viewer(extra["viewer"], result["cases"]))
+    if "serve" in extra:
+        from softxenon.servebench import format_serve
+        out.append(format_serve(extra["serve"], extra.get("viewer")))
     if "load" in extra:
         from softxenon.loadbench import format_load
         out.append(format_load(extra["load"]))
@@ -567,6 +574,9 @@ def run(args) -> int:
             result["extra"][e] = mem
         elif e == "viewer":
             result["extra"][e] = time_viewer()
+        elif e == "serve":
+            from softxenon.servebench import time_serve
+            result["extra"][e] = time_serve()
         elif e == "load":
             from softxenon.loadbench import measure
             result["extra"][e] = measure()

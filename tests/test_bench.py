@@ -163,3 +163,17 @@ def test_bench_viewer_starts_and_stops_its_own_xvfb(monkeypatch):
         assert v[shading]["shading"] == shading and v[shading]["fps"] > 0
     display = v["display"].split()[1]
     assert f"X{display[1:]}" not in set(os.listdir("/tmp/.X11-unix")) - before  # stopped again
+
+
+# --- the browser viewer's frame rate ------------------------------------------------------
+
+def test_serve_case_reports_its_rate_beside_the_window(monkeypatch):
+    from softxenon import servebench
+    s = dict(fps=45.0, size="800x600", shading="phong", format="jpeg", render_ms=20.0, encode_ms=3.0,
+             encode_share=0.15)
+    line = servebench.format_serve(s, {"phong": {"fps": 50.0}})
+    assert "45.0 fps at 800x600" in line and "15 % of the render" in line and "90 % of the window's 50.0 fps" in line
+    monkeypatch.setattr(servebench.shutil, "which", lambda name: None)
+    assert servebench.time_serve() == {"skipped": "needs Debian's chromium and chromium-driver "
+                                                  "(scripts/test installs them)"}
+    assert "not measured (needs Debian's chromium" in servebench.format_serve(servebench.time_serve(), None)
