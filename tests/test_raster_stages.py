@@ -378,3 +378,38 @@ def test_clear_keeps_gl_order_though_it_is_done_at_resolve():
     p.clear((0.0, 0.0, 0.0))
     p.queue(UNLIT, quad[:0], idx[:0], clip_uniforms(), WHITE)  # nothing to draw: still cleared
     assert not p.image().any() and (p.framebuffer.depth == 1.0).all()
+
+
+def test_clip_never_writes_past_the_varyings_it_is_given():
+    # more clip rows than varyings rows (the pipeline's "clip" buffer is shared by every
+    # program of a draw slot): the new vertices must fit both, or the stage asks for room
+    clip = np.zeros((64, 4)); clip[:3] = [[0, 0, 0, 1], [1, 0, -3, 1], [0, 1, -3, 1]]  # crosses near
+    store = np.full((64, 1), 7.0, np.float32)
+    var = store[:3]  # room for the three vertices only: clipping needs two more
+    tris = np.zeros((32, 3), np.int32)
+    assert clip_triangles(np.array([0, 1, 2], np.uint32), 3, clip, var, tris) == (-1, -1)
+    assert (store[3:] == 7.0).all()  # nothing written past the view
+
+
+def test_a_draw_slot_clips_within_its_varyings_after_another_program_grew_it():
+    # frame 1: a Phong draw (8 varyings) whose clipping grows the slot's clip buffer;
+    # frame 2: the same slot, an unlit draw (2 varyings, a buffer of its own), clipped too
+    from softxenon.shaders import PHONG
+    cam = transforms.perspective(90, 1, 0.1, 100) @ transforms.look_at((0, 0, 0), (0, 0, -1), (0, 1, 0))
+    n = 200  # quads straddling the near plane: each clipped one adds two vertices
+    pos = np.array([[x, y, z] for k in range(n) for x, y, z in
+                    [(-1, -1, 1), (1, -1, 1), (1, 1, -2), (-1, 1, -2)]], np.float32)
+    idx = np.array([4 * k + i for k in range(n) for i in (0, 1, 2, 0, 2, 3)], np.uint32)
+    p = Pipeline(32, 32)
+    p.clear()
+    assert PHONG.floats != UNLIT.floats
+    p.queue(PHONG, vertex_array(pos), idx, clip_uniforms(cam), WHITE)
+    p.resolve()
+    small = vertex_array(pos[:4 * 40])
+    p.clear()
+    stats = p.queue(UNLIT, small, idx[:6 * 40], clip_uniforms(cam), WHITE)
+    image = p.image()
+    fresh = Pipeline(32, 32)
+    fresh.clear()
+    fresh.queue(UNLIT, small, idx[:6 * 40], clip_uniforms(cam), WHITE)
+    assert stats.triangles_clipped > 2 * 40 and (image == fresh.image()).all() and image.any()

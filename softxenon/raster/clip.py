@@ -72,7 +72,7 @@ def clip_polygon(k, poly, tmp, n, clip, varyings, n_verts):
     """One Sutherland-Hodgman step: the polygon poly[:n] (vertex indices) clipped to plane
     k, written back to poly, new vertices appended to clip and varyings from row n_verts.
     Returns (the polygon's new size, n_verts), or (-1, n_verts) when the buffers are full."""
-    cap_v = clip.shape[0]
+    cap_v = min(clip.shape[0], varyings.shape[0])  # the pipeline may hand in more clip rows than varyings
     m = 0
     for e in range(n):
         i = poly[e]

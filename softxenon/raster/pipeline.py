@@ -237,8 +237,10 @@ def clip_stage(d: Draw):
         n_tris, _ = clip_triangles(d.indices, n, d.clip, d.varyings, d.tris)
         if n_tris >= 0:
             break
-        d.clip = d.buffers.get("clip", 2 * d.clip.shape[0], (4,), np.float64, keep_rows=n)
-        d.varyings = d.buffers.get(f"varyings{nv}", 2 * d.varyings.shape[0], (nv,), np.float32, keep_rows=n)
+        rows = 2 * min(d.clip.shape[0], d.varyings.shape[0])  # the one that ran out (another draw
+        # of this slot may have grown "clip", which all programs share)
+        d.clip = d.buffers.get("clip", rows, (4,), np.float64, keep_rows=n)
+        d.varyings = d.buffers.get(f"varyings{nv}", rows, (nv,), np.float32, keep_rows=n)
         d.tris = d.buffers.get("tris", 2 * d.tris.shape[0], (3,), np.int32)
     d.stats.triangles_clipped = n_tris
 
