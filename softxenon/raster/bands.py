@@ -54,16 +54,20 @@ def bin_triangles(tris, height, bins):
     kept, bbox = tris.kept, tris.bbox
     starts, lists, extent = bins.starts, bins.lists, bins.extent
     n_bands, band_rows = band_layout(height)
+    band_of = np.empty(height, dtype=np.int64)  # each row's band: a look-up, not a division per triangle
+    for b in range(n_bands):
+        y0, y1 = band_rows_of(b, band_rows, height)
+        for y in range(y0, y1):
+            band_of[y] = b
     for b in range(n_bands + 1):
         starts[b] = 0
-    extent[0], extent[1], extent[2], extent[3] = 2**31 - 1, 2**31 - 1, -1, -1
-    for t in range(kept):
-        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
+    x0, y0, x1, y1 = 2**31 - 1, 2**31 - 1, -1, -1  # the extent, kept in registers
+    for t in range(kept):  # the boxes' rows are in [0, height): setup clamps them
+        for b in range(band_of[bbox[t, 1]], band_of[bbox[t, 3]] + 1):
             starts[b + 1] += 1
-        extent[0] = min(extent[0], bbox[t, 0])
-        extent[1] = min(extent[1], bbox[t, 1])
-        extent[2] = max(extent[2], bbox[t, 2])
-        extent[3] = max(extent[3], bbox[t, 3])
+        x0, y0 = min(x0, bbox[t, 0]), min(y0, bbox[t, 1])
+        x1, y1 = max(x1, bbox[t, 2]), max(y1, bbox[t, 3])
+    extent[0], extent[1], extent[2], extent[3] = x0, y0, x1, y1
     for b in range(n_bands):
         starts[b + 1] += starts[b]
     total = starts[n_bands]
@@ -71,7 +75,7 @@ def bin_triangles(tris, height, bins):
         return total
     fill = starts[:n_bands].copy()
     for t in range(kept):
-        for b in range(bbox[t, 1] // band_rows, bbox[t, 3] // band_rows + 1):
+        for b in range(band_of[bbox[t, 1]], band_of[bbox[t, 3]] + 1):
             lists[fill[b]] = t
             fill[b] += 1
     return total
