@@ -31,6 +31,7 @@ class Renderer:
         self.last_stats = []
         self.warmups = []      # softxenon.warmup.Warmup: programs compiling for this renderer
         self._checked = set()  # (program name, filter) of the kernels known to be there
+        self._camera_key, self._camera = None, None  # the last camera and its matrices (_camera_matrices)
 
     def warm_up(self, program_list, draws, loader: bool = False) -> list[str]:
         """Start compiling, in worker processes, what drawing ``draws`` with each of
@@ -104,8 +105,7 @@ class Renderer:
         draws = scenes.prepare(scene, self.resources) if draws is None else draws
         self._make_ready(program, draws)
         cam = scene.camera
-        view = cam.view_matrix()
-        projection = cam.projection_matrix(width / height)
+        view, projection = self._camera_matrices(cam, width / height)
         self.pipeline.clear(scene.background)
         self.last_stats = []
         for d in draws:
@@ -113,6 +113,14 @@ class Renderer:
             stats = self.pipeline.queue(UNLIT if d.unlit else program, d.vertices, d.indices, u,
                                         self.texture(d.texture, d.filter), CULL_BACK if cull_back else CULL_NONE)
             self.last_stats.append((d.name, stats))
+
+    def _camera_matrices(self, cam, aspect):
+        """The camera's view and projection matrices, kept while it stays where it is: a
+        still camera costs no numpy calls per frame."""
+        key = (tuple(cam.position), tuple(cam.target), tuple(cam.up), cam.fov, cam.near, cam.far, aspect)
+        if key != self._camera_key:
+            self._camera_key, self._camera = key, (cam.view_matrix(), cam.projection_matrix(aspect))
+        return self._camera
 
     def _make_ready(self, program, draws):
         """Before a frame: the first time a program is drawn with (textures of a filter
