@@ -79,13 +79,29 @@ def test_a_held_key_moves_the_camera_when_the_frame_loop_updates():
     assert s.state.held == set() and s.state.position == pytest.approx((0.0, 1.0, 4.75))
 
 
-def test_the_report_chord_numpad1_r_down_lowers_the_ambient_red():
+def test_the_report_chord_numpad1_r_down_lowers_the_ambient_red_one_step_a_tap():
     s, page = session_with()
     for code in ("Numpad1", "KeyR", "ArrowDown"):
         s.handle(page, key(code))
-    controls.update(s.state, 0.4)
     assert s.state.selected == "ambient"
-    assert s.state.light_ambient == pytest.approx((1.0 - 0.4 * controls.COLOUR_RATE, 1.0, 1.0))
+    assert s.state.light_ambient == pytest.approx((1.0 - controls.COLOUR_STEP, 1.0, 1.0))  # at once
+    controls.update(s.state, 0.2)  # shorter than the repeat delay: still the one step
+    assert s.state.light_ambient == pytest.approx((0.95, 1.0, 1.0))
+    s.handle(page, key("ArrowDown", down=False))
+    s.handle(page, key("ArrowDown"))  # a second tap, a second step
+    assert s.state.light_ambient == pytest.approx((0.90, 1.0, 1.0))
+
+
+def test_a_held_arrow_moves_on_past_the_repeat_delay_as_the_frame_loop_updates():
+    s, page = session_with()
+    for code in ("Numpad1", "KeyR", "ArrowDown"):
+        s.handle(page, key(code))
+    controls.update(s.state, controls.REPEAT_DELAY + 0.1)  # one step, then 0.1 s of the rate
+    expected = 1.0 - controls.COLOUR_STEP - 0.1 * controls.COLOUR_RATE
+    assert s.state.light_ambient == pytest.approx((expected, 1.0, 1.0))
+    s.handle(page, key("ArrowDown", down=False))
+    controls.update(s.state, 0.5)
+    assert s.state.light_ambient == pytest.approx((expected, 1.0, 1.0))  # let go: it stays
 
 
 def test_wheel_zooms_and_f_switches_shading():
