@@ -48,11 +48,16 @@ def stream(size=SIZE, lossless=True, quality=90, speed=None):
                            speed=speed, lossless=lossless, quality=quality)
 
 
-def headless(state: controls.ViewerState, size=SIZE) -> np.ndarray:
-    """What ``softxenon render`` draws for this state: a fresh scene, draws and renderer."""
+def headless(state: controls.ViewerState, size=SIZE, view=None) -> np.ndarray:
+    """What ``softxenon render`` (``--view VIEW``) draws for this state: a fresh scene,
+    draws and renderer."""
+    from softxenon.views import render_view
+
     scene = load_scene(DEFAULT_SCENE).with_options(size=size)
     draws = prepare(scene)
     controls.apply_to_scene(state, scene, draws)
+    if view is not None:
+        return render_view(scene, view, Renderer(), draws=draws).image
     return Renderer().render(scene, program=BUILTIN[state.shading], draws=draws)
 
 

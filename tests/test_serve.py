@@ -201,6 +201,84 @@ def test_the_readout_comes_as_status_messages():
     run(main())
 
 
+async def next_text(ws, kind, timeout=60, until=lambda message: True):
+    """The next text message of type ``kind`` that ``until`` accepts (frames acked on the way)."""
+    end = time.monotonic() + timeout
+    while True:
+        msg = await ws.receive(timeout=max(end - time.monotonic(), 0.01))
+        if msg.type == WSMsgType.BINARY:
+            header = unpack(msg.data)[0]
+            if header["type"] == "frame":
+                await ack(ws, header)
+            continue
+        assert msg.type == WSMsgType.TEXT, msg
+        message = json.loads(msg.data)
+        if message["type"] == kind and until(message):
+            return message
+
+
+def test_v_shows_the_depth_view_as_softxenon_render_view_depth_draws_it():
+    async def main():
+        async with Serving(lossless=True) as s:
+            ws = await s.page()
+            header, _ = await next_frame(ws)
+            await key(ws, "KeyV")
+            await key(ws, "KeyV", down=False)
+            await ack(ws, header)
+            header, payload = await next_frame(ws)
+            state = s.session.state
+            assert state.view == "depth" and header["frame"] == 2
+            _, image = servekit.decode(payload)
+            assert np.array_equal(image, servekit.headless(state, view="depth"))
+            assert not np.array_equal(image, servekit.headless(state))  # not the shaded frame
+            status = await next_text(ws, "status", until=lambda m: "view: depth [V]" in (m["readout"] or ""))
+            assert "Phong [F]" in status["readout"]
+    run(main())
+
+
+ASTEROID = (24, 39)  # a pixel of the Xenon scene's brown asteroid at 96x72 (one object's fragments)
+
+
+def test_a_click_shows_the_pixels_history_and_its_colour_is_the_frames():
+    async def main():
+        async with Serving(lossless=True) as s:
+            ws = await s.page()
+            header, payload = await next_frame(ws)
+            _, frame = servekit.decode(payload)
+            x, y = ASTEROID
+            await ws.send_str(json.dumps({"type": "click", "x": x, "y": y}))
+            shown = await next_text(ws, "inspection", until=lambda m: m["pixel"] is not None)
+            history = shown["history"]
+            assert shown["pixel"] == [x, y] == history["pixel"] and s.session.state.inspect == (x, y)
+            assert shown["text"].startswith(f"pixel {x},{y}: ")
+            assert history["winner"]["object"] == "asteroid_big"  # over the star field behind it
+            assert history["winner"]["colour"] == history["image_colour"] == frame[y, x].tolist()
+            await ws.send_str(json.dumps({"type": "click", "x": x, "y": y}))  # the same pixel: hidden
+            hidden = await next_text(ws, "inspection")
+            assert hidden == {"type": "inspection", "pixel": None} and s.session.state.inspect is None
+    run(main())
+
+
+def test_a_malformed_click_is_dropped_with_one_log_line(capfd):
+    async def main():
+        async with Serving() as s:
+            ws = await s.page()
+            await next_frame(ws)
+            capfd.readouterr()
+            w, h = servekit.SIZE
+            for x, y in ((w, 0), (0, h), (-1, 5), (1.5, 2), ("3", 2), (True, 2), (None, 2)):
+                await ws.send_str(json.dumps({"type": "click", "x": x, "y": y}))
+            await ws.send_str(json.dumps({"type": "click", "x": w - 1, "y": h - 1}))  # the corner: fine
+            shown = await next_text(ws, "inspection", until=lambda m: m["pixel"] is not None)
+            assert shown["pixel"] == [w - 1, h - 1]
+            return capfd.readouterr().err
+    err = run(main())
+    lines = [line for line in err.splitlines() if "dropped a message" in line]
+    assert len(lines) == 7, err
+    assert all("outside the frame" in line for line in lines[:3]), lines
+    assert all("x is not a whole number" in line for line in lines[3:]), lines
+
+
 # --- messages that are not a page's, and pages that go away -------------------------------
 
 def test_a_bad_message_is_dropped_with_one_log_line_and_the_connection_stays(capfd):

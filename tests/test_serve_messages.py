@@ -180,6 +180,25 @@ def test_a_page_going_away_lets_go_of_what_it_held():
     assert s.state.held == set() and not s.state.looking and s.clients == [two]
 
 
+def test_v_cycles_the_buffer_views():
+    s, page = session_with()
+    for view in ("depth", "normals"):
+        s.handle(page, key("KeyV"))
+        s.handle(page, key("KeyV", down=False))
+        assert s.state.view == view
+
+
+def test_a_click_inspects_a_pixel_and_a_second_on_it_hides_it_not_while_looking():
+    s, one, two = session_with(2)
+    s.handle(one, msg(type="click", x=799, y=0))
+    assert s.state.inspect == (799, 0)  # from the top-left, as in the PNG
+    s.handle(two, msg(type="click", x=799, y=0))  # the state is shared: any page hides it
+    assert s.state.inspect is None
+    s.handle(one, msg(type="button", button=2, down=True))
+    s.handle(one, msg(type="click", x=10, y=10))
+    assert s.state.inspect is None  # mouse look: the cursor is not on a pixel
+
+
 def test_a_repeated_down_is_one_press():
     s, page = session_with()
     s.handle(page, key("KeyF"))
@@ -220,6 +239,13 @@ def test_while_loading_events_are_ignored_and_acks_still_count():
     ("[" * 100000, "characters, more than"),
     (msg(type="key", code="K" * MAX_MESSAGE, down=True), "characters, more than"),
     (b'{"type": "blur"}', "not a text message"),
+    (msg(type="click", x=800, y=0), "x 800 is outside the frame"),   # the state's 800x600
+    (msg(type="click", x=0, y=600), "y 600 is outside the frame"),
+    (msg(type="click", x=-1, y=0), "outside the frame"),
+    (msg(type="click", x=1.5, y=0), "x is not a whole number"),
+    (msg(type="click", x=1, y="2"), "y is not a whole number"),
+    (msg(type="click", x=False, y=0), "x is not a whole number"),
+    (msg(type="click", y=0), "x is not a whole number"),
 ])
 def test_a_message_that_is_not_a_pages_is_refused_and_changes_nothing(text, why):
     s, page = session_with()

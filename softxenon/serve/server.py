@@ -63,7 +63,8 @@ def _host_of(header: str) -> str:
 
 def hello() -> str:
     """The first message on a connection: which codes to send, and the help's rows."""
-    rows = [list(row) for row in controls.HELP if row[0] != "Esc"]
+    rows = [list(row) if row[0] != "left click" else [row[0], "pixel history (again or its x: hide)"]
+            for row in controls.HELP if row[0] != "Esc"]  # Escape stays in the browser
     return json.dumps({"type": "hello", "codes": sorted(keys.CODES), "help": rows})
 
 
@@ -158,9 +159,10 @@ async def _connection(request, session: Session, stream, sockets):
 
 
 async def _send(ws, client, stream, wake):
-    """What ``client`` is to get, newest first, never queued: the readout when it changed,
-    its screenshots, and the newest frame once it has taken the last (Client.next_frame)."""
-    status = None
+    """What ``client`` is to get, newest first, never queued: the readout and the pixel
+    history when they changed, its screenshots, and the newest frame once it has taken the
+    last (Client.next_frame)."""
+    status = inspection = None
     try:
         while not ws.closed:
             await wake.wait()
@@ -168,6 +170,9 @@ async def _send(ws, client, stream, wake):
             if stream.status != status:
                 status = stream.status
                 await ws.send_str(status)
+            if stream.inspection != inspection:
+                inspection = stream.inspection
+                await ws.send_str(inspection)
             while client.outbox:
                 await ws.send_bytes(client.outbox.pop(0))
             frame = client.next_frame(stream.latest)

@@ -12,6 +12,8 @@ is, and the wheel's raw delta: :mod:`softxenon.serve.keys` translates them)::
     {"type": "wheel", "deltaY": -100, "deltaMode": 0}   the mouse wheel over the picture
     {"type": "button", "button": 2, "down": true}       a mouse button (2: the right one)
     {"type": "move", "dx": 4, "dy": -1}                 the mouse moved (while looking)
+    {"type": "click", "x": 40, "y": 12}                 a left click on the frame's pixel (40, 12),
+                                                        from its top-left: its history, or none
     {"type": "blur"}                                    the page lost focus
     {"type": "ack", "frame": 12}                        frame 12 has come
 
@@ -122,6 +124,11 @@ class Session:
         elif kind == "button":
             button = keys.BUTTONS.get(_number(message, "button", 0, 4))
             self._button(client, button, _flag(message, "down"))
+        elif kind == "click":
+            size = (self.state.width, self.state.height) if self.state is not None else (MAX_MOVE, MAX_MOVE)
+            x, y = (_index(message, k, n) for k, n in zip(("x", "y"), size))
+            if self.state is not None:
+                controls.click(self.state, x, y)
         elif kind == "move":
             dx, dy = (_number(message, k, -MAX_MOVE, MAX_MOVE) for k in ("dx", "dy"))
             if self.state is not None:
@@ -187,6 +194,16 @@ def _flag(message, key) -> bool:
     value = message.get(key)
     if not isinstance(value, bool):
         raise MessageError(f"{key} is not true or false")
+    return value
+
+
+def _index(message, key, n) -> int:
+    """A pixel's coordinate: a whole number from 0 to n - 1."""
+    value = message.get(key)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MessageError(f"{key} is not a whole number")
+    if not 0 <= value < n:
+        raise MessageError(f"{key} {value} is outside the frame (0..{int(n) - 1})")
     return value
 
 

@@ -13,7 +13,12 @@ A frame message is binary: 4 bytes (big-endian) giving the length of a JSON head
 header (``{"type": "frame", "frame": n, "format": "jpeg", "width": w, "height": h}``),
 then the image file.  A screenshot is the same with ``"type": "screenshot"`` and a PNG.
 The readout goes as a text message of its own (``{"type": "status", ...}``), whenever it
-changes.
+changes, and so does a clicked pixel's history (``{"type": "inspection", "pixel": [x, y],
+"text": ..., "history": ...}``: softxenon.pixel_history's overlay text and its JSON
+object; ``"pixel": null`` when none is shown).
+
+V cycles the buffer views as in the window (softxenon/views.py's ViewerViews: a view
+drawn with the debug program is shown once it has compiled, in worker processes).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import time
 from softxenon.serve.session import Frame, Session
 from softxenon.viewer import controls, overlay
 from softxenon.viewer.app import FrameRate
+from softxenon.viewer.inspection import Inspector
 
 IDLE_WAIT = 0.25  # seconds between turns with nothing to do (the readout's refresh)
 HELD_WAIT = 0.02  # ... while a key is held that changes nothing (R alone)
@@ -73,6 +79,7 @@ class Stream:
         self.latest: Frame | None = None  # the newest frame, what a page that is free gets
         self.image = None                  # its pixels (top-down RGB), for screenshots
         self.status = json.dumps({"type": "status", "readout": None, "loading": "starting"})
+        self.inspection = json.dumps({"type": "inspection", "pixel": None})
         self.listeners = {}                # Client -> asyncio.Event: something new for it
         self.scene = self.draws = None
         self.frames, self.render_time, self.encode_time = 0, 0.0, 0.0
@@ -121,8 +128,11 @@ class Stream:
 
     async def _frames(self, state) -> None:
         from softxenon.shaders import BUILTIN
+        from softxenon.views import ViewerViews
 
         rate = FrameRate()
+        views = ViewerViews(self.renderer, self.draws)  # V: the buffer views
+        inspector = Inspector()
         drawn = waiting_since = last_key = None
         fps, fps_at = None, 0.0
         previous = time.perf_counter()
@@ -139,26 +149,30 @@ class Stream:
                 waiting_since = waiting_since or now
             compiling = (None if waiting_since is None else
                          f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
-            key = (controls.render_key(state), drawn)
+            compiling = "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
+            key = (controls.render_key(state), drawn, views.shown)
             rendered = drawn is not None and key != last_key and self.session.anyone_ready()
             if rendered:
                 controls.apply_to_scene(state, self.scene, self.draws)
-                seconds = await asyncio.to_thread(self._render, BUILTIN[drawn])
+                seconds = await asyncio.to_thread(self._render, views, BUILTIN[drawn])
                 rate.add(seconds)
                 last_key = key
                 self._notify()
+            if drawn is not None:
+                await self._inspect(inspector, state, last_key, BUILTIN[drawn], views.shown == "shaded")
             if rate.fps is None or fps is None or now - fps_at >= 0.25:
                 fps, fps_at = rate.fps, now  # the readout's figure, 4 times a second
-            self._set_status(readout=overlay.readout_text(state, fps, drawn, compiling), loading=None,
+            self._set_status(readout=overlay.readout_text(state, fps, drawn, compiling, views.shown), loading=None,
                              help=state.help_visible, mouse_look=state.mouse_look, looking=state.looking,
                              clients=len(self.session.clients))
             if not rendered:
                 await self._sleep(HELD_WAIT if state.held or compiling else IDLE_WAIT)
 
-    def _render(self, program) -> float:
-        """One frame rendered and encoded (in a worker thread); the render's seconds."""
+    def _render(self, views, program) -> float:
+        """One frame of the shown view rendered and encoded (in a worker thread); the
+        render's seconds."""
         start = time.perf_counter()
-        image = self.renderer.render(self.scene, program=program, draws=self.draws)
+        image = views.frame_rgb(self.scene, program)
         rendered = time.perf_counter()
         data = encode(image, self.lossless, self.quality)
         self.frames += 1
@@ -169,6 +183,25 @@ class Stream:
         header = {"type": "frame", "frame": self.frames, "format": self.format, "width": w, "height": h}
         self.image, self.latest = image, Frame(self.frames, message(header, data))
         return rendered - start
+
+    async def _inspect(self, inspector, state, frame_key, program, shaded) -> None:
+        """The clicked pixel's history for the pages, made again (in a worker thread: it
+        runs the pipeline's first stages on the frame's draws) when the pixel or the frame
+        changed; sent when it differs from what the pages have."""
+        if state.inspect is not None and (frame_key, state.inspect) != inspector.made_for:
+            await asyncio.to_thread(inspector.overlay, state, self.scene, self.renderer, self.draws,
+                                    self.image, frame_key, program, shaded)
+        else:  # the same, or nothing to inspect: nothing to compute
+            inspector.overlay(state, self.scene, self.renderer, self.draws, self.image, frame_key, program, shaded)
+        if inspector.shown is None:
+            text = json.dumps({"type": "inspection", "pixel": None})
+        else:
+            x, y, overlay_text = inspector.shown
+            text = json.dumps({"type": "inspection", "pixel": [x, y], "text": overlay_text,
+                               "history": inspector.history.to_dict()})
+        if text != self.inspection:
+            self.inspection = text
+            self._notify()
 
     async def _screenshots(self) -> None:
         """P pressed on a page: that page gets the frame without the readout, as a PNG."""

@@ -3,12 +3,15 @@
 //
 // Out, one small JSON message per event (softxenon/serve/session.py lists them): a key's
 // KeyboardEvent.code, down or up (repeats not sent); the wheel's raw delta; mouse buttons;
-// mouse moves while looking; "blur" when the page loses focus (nothing stays held); and
+// mouse moves while looking; a left click's frame pixel (its history, or none: a click on
+// the same pixel, or the history's close button, hides it); "blur" when the page loses
+// focus (nothing stays held); and
 // an "ack" once a frame has come: the server sends no frame before that, so a slow link
 // lowers the frame rate and nothing queues (and a frame that comes while the one before
 // is still being decoded replaces any other waiting: only the newest is drawn).
 // In: "hello" (the codes the server takes, the help's rows), "status" (the readout),
-// and binary frames: a 4-byte header length, a JSON header, then a JPEG or PNG file.
+// "inspection" (the clicked pixel's history, drawn beside it with the pixel marked), and
+// binary frames: a 4-byte header length, a JSON header, then a JPEG or PNG file.
 "use strict";
 
 (() => {
@@ -18,6 +21,9 @@
   const link = document.getElementById("link");
   const help = document.getElementById("help");
   const notice = document.getElementById("notice");
+  const inspect = document.getElementById("inspect");
+  const mark = document.getElementById("mark");
+  const GAP = 8;             // CSS pixels between the inspected pixel and its history
 
   const token = new URLSearchParams(location.search).get("token");
   const address = (location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/frames" +
@@ -27,13 +33,14 @@
   let codes = new Set();     // the KeyboardEvent.code values the server takes
   const down = new Set();    // the codes this page has sent down and not up
   let status = {};           // the newest readout
+  let inspection = { pixel: null };  // the newest pixel history
   let rightHeld = false;
   let moved = null;          // mouse movement not sent yet: {dx, dy}
   let releasedByM = false;   // the pointer lock ended because M turned mouse look off
   const received = [];       // [time, bytes] of the frames of the last 2 seconds
 
   // for tests and the curious: what came so far
-  window.softxenon = { frames: 0, frame: 0, bytes: 0 };
+  window.softxenon = { frames: 0, frame: 0, bytes: 0, inspection };
 
   function send(message) {
     if (socket && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify(message));
@@ -67,8 +74,43 @@
       status = message;
       readout.textContent = message.loading || message.readout || "";
       help.hidden = !message.help;
+    } else if (message.type === "inspection") {
+      inspection = window.softxenon.inspection = message;
+      showInspection();
     }
   }
+
+  // --- the pixel history: a table beside the pixel (tab-separated columns), the pixel marked ---
+  function showInspection() {
+    inspect.hidden = mark.hidden = !inspection.pixel;
+    if (!inspection.pixel) return;
+    inspect.querySelector("table").replaceChildren(...inspection.text.split("\n").map((line) => {
+      const row = document.createElement("tr");
+      const parts = line.split("\t");
+      for (const part of parts) row.appendChild(document.createElement("td")).textContent = part;
+      if (parts.length === 1) row.firstChild.colSpan = 2;
+      return row;
+    }));
+    place();
+  }
+
+  function place() {  // where overlay.beside puts it in the window: below right, else above or left
+    if (!inspection.pixel) return;
+    const [x, y] = inspection.pixel;
+    const scale = canvas.clientWidth / canvas.width;  // CSS pixels a frame pixel
+    Object.assign(mark.style, { left: `${(x - 2) * scale}px`, top: `${(y - 2) * scale}px`,
+                                width: `${5 * scale}px`, height: `${5 * scale}px`,
+                                borderWidth: `${Math.max(1, scale)}px` });
+    const cx = (x + 0.5) * scale, cy = (y + 0.5) * scale;
+    const w = inspect.offsetWidth, h = inspect.offsetHeight;
+    const left = cx + GAP + w <= canvas.clientWidth ? cx + GAP : Math.max(cx - GAP - w, 0);
+    const top = cy + GAP + h <= canvas.clientHeight ? cy + GAP : Math.max(cy - GAP - h, 0);
+    Object.assign(inspect.style, { left: `${left}px`, top: `${top}px` });
+  }
+  window.addEventListener("resize", place);
+  document.getElementById("close").addEventListener("click", () => {
+    if (inspection.pixel) send({ type: "click", x: inspection.pixel[0], y: inspection.pixel[1] });
+  });
 
   let drawing = false;  // a frame is being decoded and drawn
   let next = null;      // the frame that came meanwhile: only the newest is kept
@@ -99,6 +141,7 @@
       if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
         canvas.width = bitmap.width;
         canvas.height = bitmap.height;
+        place();
       }
       context.drawImage(bitmap, 0, 0);
       bitmap.close();
@@ -166,6 +209,13 @@
     canvas.focus();
     if (event.button === 2) rightHeld = true;
     send({ type: "button", button: event.button, down: true });
+  });
+  canvas.addEventListener("click", (event) => {  // a left click: that frame pixel's history
+    if (event.button !== 0 || status.looking || document.pointerLockElement || !window.softxenon.frames) return;
+    const rect = canvas.getBoundingClientRect();  // CSS pixels -> the frame's, from its top-left
+    const x = Math.floor((event.clientX - rect.left) * canvas.width / rect.width);
+    const y = Math.floor((event.clientY - rect.top) * canvas.height / rect.height);
+    if (x >= 0 && y >= 0 && x < canvas.width && y < canvas.height) send({ type: "click", x, y });
   });
   window.addEventListener("mouseup", (event) => {
     if (event.button === 2) rightHeld = false;

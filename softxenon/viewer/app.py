@@ -40,6 +40,7 @@ import numpy as np
 
 from softxenon.commands import save_png
 from softxenon.viewer import controls, overlay
+from softxenon.viewer.inspection import Inspector
 from softxenon.viewer.window import gl_rows, top_down  # numpy only: GLFW loads when a Window opens
 
 STATE_FILE_ENV = "SOFTXENON_VIEWER_STATE_FILE"
@@ -173,34 +174,6 @@ def _screenshot(frame, directory) -> Path:
     return save_png(frame, path)
 
 
-class _Inspector:
-    """The clicked pixel's history for the overlay (softxenon.pixel_history, reading the
-    frame's own renderer and draws), made again only when the pixel or the frame changes."""
-
-    def __init__(self):
-        self.made_for = self.shown = None  # (frame key, pixel), and (x, y, text)
-
-    def overlay(self, state, scene, renderer, draws, frame, frame_key, program, shaded=True):
-        """(x, y, text) for overlay.draw_inspection, or None when no pixel is inspected.
-        Under a buffer view (not ``shaded``) the history is of the shaded image's pixel."""
-        if state.inspect is None or frame is None:
-            self.made_for = self.shown = None
-            return None
-        if (frame_key, state.inspect) != self.made_for:
-            from softxenon.errors import SoftxenonError
-            from softxenon.pixel_history import overlay_text, pixel_history
-
-            x, y = state.inspect
-            try:
-                h = pixel_history(scene, x, y, program, renderer=renderer, draws=draws,
-                                  image=top_down(frame) if shaded else None, reference=False)
-            except SoftxenonError:  # outside the frame (the black beside a frame still resizing)
-                state.inspect = self.made_for = self.shown = None
-                return None
-            self.made_for, self.shown = (frame_key, state.inspect), (x, y, overlay_text(h))
-        return self.shown
-
-
 def _splash(width, height, text):
     frame = np.zeros((max(height, 1), max(width, 1), 3), np.uint8)
     overlay.blend(frame, overlay.text_patch(text), 6, 6)
@@ -292,7 +265,7 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
 
     rate = FrameRate()
     views = ViewerViews(renderer, draws)  # V: the buffer views
-    inspector = _Inspector()
+    inspector = Inspector()
     frame = None
     drawn = None  # the shading the frames have: the state's, once its programs are ready
     waiting_since = None  # when the state's shading started to wait for its programs
@@ -353,8 +326,8 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
         notes = "\n".join(n for n in (compiling, shader and shader.note()) if n) or None
         shown_name = program.name if program is not None else drawn
         readout = None if args.no_overlay else overlay.readout_text(state, fps, shown_name, notes, views.shown)
-        inspection = inspector.overlay(state, scene, renderer, draws, frame, last_key, program,
-                                       shaded=views.shown == "shaded")
+        inspection = inspector.overlay(state, scene, renderer, draws, None if frame is None else top_down(frame),
+                                       last_key, program, shaded=views.shown == "shaded")
         text = (readout, state.help_visible, inspection)
         dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups
         if rendered or text != last_text or dumped != last_dumped:
