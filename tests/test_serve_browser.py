@@ -198,3 +198,31 @@ def test_beyond_loopback_the_page_needs_the_token(browser):
         assert "no token or a wrong one" in browser.find_element(By.TAG_NAME, "body").text
     finally:
         s.stop()
+
+
+def test_v_shows_the_depth_view_and_a_click_shows_the_pixels_history(browser, server):
+    browser.get(server.url)
+    wait_for(lambda: page_frames(browser)["frames"] >= 1, what="the first frame")
+    ActionChains(browser).key_down("v").key_up("v").perform()
+    wait_for(lambda: server.snapshot().view == "depth", what="V")
+    settled(browser, server)
+    state = server.snapshot()
+    assert np.array_equal(canvas_pixels(browser), servekit.headless(state, (160, 120), view="depth"))
+    assert "view: depth [V]" in browser.find_element(By.ID, "readout").text
+
+    # a left click 40 CSS pixels left of the canvas's centre and 5 below (the page shows it
+    # unscaled, 160x120): frame pixel (40, 65), on the big asteroid
+    canvas = browser.find_element(By.ID, "frame")
+    ActionChains(browser).move_to_element_with_offset(canvas, -40, 5).click().perform()
+    shown = wait_for(lambda: (page_frames(browser)["inspection"] or {}).get("pixel"), what="the history")
+    assert shown == [40, 65] and server.snapshot().inspect == (40, 65)
+    history = page_frames(browser)["inspection"]["history"]
+    shaded = servekit.headless(state, (160, 120))  # under a view, the shaded image's pixel
+    assert history["winner"]["object"] == "asteroid_big"
+    assert history["winner"]["colour"] == shaded[65, 40].tolist()
+    box = browser.find_element(By.ID, "inspect")
+    assert box.is_displayed() and box.text.startswith("x\npixel 40,65: ")
+    assert browser.find_element(By.ID, "mark").is_displayed()
+    browser.find_element(By.ID, "close").click()
+    wait_for(lambda: server.snapshot().inspect is None, what="the close button")
+    wait_for(lambda: not box.is_displayed(), what="the history to hide")

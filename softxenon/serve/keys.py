@@ -2,8 +2,8 @@
 physical key, whatever the layout types there) -> the plain key names of
 :mod:`softxenon.viewer.controls`, as the GLFW window translates its own key codes.
 
-Every key the window knows is here, so a key the controls module learns later (V, say)
-works in the browser as soon as it works in the window.  Escape is not: it quits the
+Every key the window knows is here, so a key the controls module learns (V for the
+buffer views, say) works in the browser as soon as it works in the window.  Escape is not: it quits the
 window, but one page must not stop a server that others are using (Ctrl+C does).
 """
 

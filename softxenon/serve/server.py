@@ -2,7 +2,7 @@
 
     GET /            the page (page.html, shipped in the package)
     GET /viewer.js   its script
-    GET /frames      the WebSocket: frames and the readout out, the page's events in
+    GET /frames      the WebSocket: frames, the readout and the pixel history out, the page's events in
 
 Safety: bound beyond loopback, every request must carry the token printed with the URL
 (``?token=...``; the page's answer sets it as a cookie, which its script and WebSocket
