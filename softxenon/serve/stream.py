@@ -158,8 +158,8 @@ class Stream:
                 rate.add(seconds)
                 last_key = key
                 self._notify()
-            if drawn is not None:
-                await self._inspect(inspector, state, last_key, BUILTIN[drawn], views.shown == "shaded")
+            if last_key is not None:  # of the frame the pages have (last_key[2]: its view)
+                await self._inspect(inspector, state, last_key, BUILTIN[last_key[1]], last_key[2] == "shaded")
             if rate.fps is None or fps is None or now - fps_at >= 0.25:
                 fps, fps_at = rate.fps, now  # the readout's figure, 4 times a second
             self._set_status(readout=overlay.readout_text(state, fps, drawn, compiling, views.shown), loading=None,
