@@ -79,13 +79,29 @@ def test_a_held_key_moves_the_camera_when_the_frame_loop_updates():
     assert s.state.held == set() and s.state.position == pytest.approx((0.0, 1.0, 4.75))
 
 
-def test_the_report_chord_numpad1_r_down_lowers_the_ambient_red():
+def test_the_report_chord_numpad1_r_down_lowers_the_ambient_red_one_step_a_tap():
     s, page = session_with()
     for code in ("Numpad1", "KeyR", "ArrowDown"):
         s.handle(page, key(code))
-    controls.update(s.state, 0.4)
     assert s.state.selected == "ambient"
-    assert s.state.light_ambient == pytest.approx((1.0 - 0.4 * controls.COLOUR_RATE, 1.0, 1.0))
+    assert s.state.light_ambient == pytest.approx((1.0 - controls.COLOUR_STEP, 1.0, 1.0))  # at once
+    controls.update(s.state, 0.2)  # shorter than the repeat delay: still the one step
+    assert s.state.light_ambient == pytest.approx((0.95, 1.0, 1.0))
+    s.handle(page, key("ArrowDown", down=False))
+    s.handle(page, key("ArrowDown"))  # a second tap, a second step
+    assert s.state.light_ambient == pytest.approx((0.90, 1.0, 1.0))
+
+
+def test_a_held_arrow_moves_on_past_the_repeat_delay_as_the_frame_loop_updates():
+    s, page = session_with()
+    for code in ("Numpad1", "KeyR", "ArrowDown"):
+        s.handle(page, key(code))
+    controls.update(s.state, controls.REPEAT_DELAY + 0.1)  # one step, then 0.1 s of the rate
+    expected = 1.0 - controls.COLOUR_STEP - 0.1 * controls.COLOUR_RATE
+    assert s.state.light_ambient == pytest.approx((expected, 1.0, 1.0))
+    s.handle(page, key("ArrowDown", down=False))
+    controls.update(s.state, 0.5)
+    assert s.state.light_ambient == pytest.approx((expected, 1.0, 1.0))  # let go: it stays
 
 
 def test_wheel_zooms_and_f_switches_shading():
@@ -164,6 +180,25 @@ def test_a_page_going_away_lets_go_of_what_it_held():
     assert s.state.held == set() and not s.state.looking and s.clients == [two]
 
 
+def test_v_cycles_the_buffer_views():
+    s, page = session_with()
+    for view in ("depth", "normals"):
+        s.handle(page, key("KeyV"))
+        s.handle(page, key("KeyV", down=False))
+        assert s.state.view == view
+
+
+def test_a_click_inspects_a_pixel_and_a_second_on_it_hides_it_not_while_looking():
+    s, one, two = session_with(2)
+    s.handle(one, msg(type="click", x=799, y=0))
+    assert s.state.inspect == (799, 0)  # from the top-left, as in the PNG
+    s.handle(two, msg(type="click", x=799, y=0))  # the state is shared: any page hides it
+    assert s.state.inspect is None
+    s.handle(one, msg(type="button", button=2, down=True))
+    s.handle(one, msg(type="click", x=10, y=10))
+    assert s.state.inspect is None  # mouse look: the cursor is not on a pixel
+
+
 def test_a_repeated_down_is_one_press():
     s, page = session_with()
     s.handle(page, key("KeyF"))
@@ -204,6 +239,13 @@ def test_while_loading_events_are_ignored_and_acks_still_count():
     ("[" * 100000, "characters, more than"),
     (msg(type="key", code="K" * MAX_MESSAGE, down=True), "characters, more than"),
     (b'{"type": "blur"}', "not a text message"),
+    (msg(type="click", x=800, y=0), "x 800 is outside the frame"),   # the state's 800x600
+    (msg(type="click", x=0, y=600), "y 600 is outside the frame"),
+    (msg(type="click", x=-1, y=0), "outside the frame"),
+    (msg(type="click", x=1.5, y=0), "x is not a whole number"),
+    (msg(type="click", x=1, y="2"), "y is not a whole number"),
+    (msg(type="click", x=False, y=0), "x is not a whole number"),
+    (msg(type="click", y=0), "x is not a whole number"),
 ])
 def test_a_message_that_is_not_a_pages_is_refused_and_changes_nothing(text, why):
     s, page = session_with()
