@@ -285,11 +285,13 @@ def test_a_page_gets_no_frame_while_one_is_on_its_way_then_the_newest():
 
 def test_the_loop_renders_only_while_some_page_can_take_a_frame():
     s, one, two = session_with(2)
-    one.next_frame(Frame(1, b""))
-    assert s.anyone_ready()
-    two.next_frame(Frame(1, b""))
-    assert not s.anyone_ready()
+    first, second = Frame(1, b""), Frame(2, b"")
+    one.next_frame(first)
+    assert s.anyone_ready(first)
+    two.next_frame(first)
+    assert s.anyone_ready(first)       # both decode the newest: the next renders meanwhile
+    assert not s.anyone_ready(second)  # ... and once it is made, nothing more until an ack
     one.ack(1)
-    assert s.anyone_ready()
-    assert not Session(ViewerState()).anyone_ready()  # nobody connected: nothing to render
+    assert s.anyone_ready(second)
+    assert not Session(ViewerState()).anyone_ready(first)  # nobody connected: nothing to render
 

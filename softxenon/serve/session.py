@@ -19,7 +19,8 @@ is, and the wheel's raw delta: :mod:`softxenon.serve.keys` translates them)::
 
 Frames go out with backpressure (:meth:`Client.next_frame`): a page has at most one
 frame on its way; any frame made meanwhile is not sent to it, only the newest once it
-acknowledges, so a slow link lowers that page's frame rate and nothing piles up.
+acknowledges, so a slow link lowers that page's frame rate and nothing piles up.  The
+loop renders at most one frame ahead of a page (:meth:`Session.anyone_ready`).
 """
 
 from __future__ import annotations
@@ -90,9 +91,12 @@ class Session:
         if client in self.clients:
             self.clients.remove(client)
 
-    def anyone_ready(self) -> bool:
-        """Whether some page could take a new frame now (else rendering one is wasted)."""
-        return any(not c.in_flight for c in self.clients)
+    def anyone_ready(self, latest: Frame | None = None) -> bool:
+        """Whether rendering a new frame now is of use to some page (else it is wasted):
+        one that could take it at once, or one whose frame on its way is ``latest``, the
+        newest (then the next renders while that page decodes: one frame ahead, never more)."""
+        newest = latest.number if latest is not None else 0
+        return any(not c.in_flight or c.sent >= newest for c in self.clients)
 
     # --- a page's events, through the controls module -------------------------------
 

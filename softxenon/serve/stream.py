@@ -151,7 +151,7 @@ class Stream:
                          f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
             compiling = "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
             key = (controls.render_key(state), drawn, views.shown)
-            rendered = drawn is not None and key != last_key and self.session.anyone_ready()
+            rendered = drawn is not None and key != last_key and self.session.anyone_ready(self.latest)
             if rendered:
                 controls.apply_to_scene(state, self.scene, self.draws)
                 seconds = await asyncio.to_thread(self._render, views, BUILTIN[drawn])
