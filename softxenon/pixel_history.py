@@ -296,7 +296,8 @@ def covering_fragments(frame, px, py) -> list:
 def fragment_at(tris, t, px, py):
     """(depth, weights) of set-up triangle t at the centre of pixel (px, py), or None when
     the pixel is not its.  The arithmetic of rasterize_depth (depth) and
-    interpolate_fragments (weights), operation for operation, in the same precisions."""
+    interpolate_fragments (weights), operation for operation, in the same precisions
+    (the kernel fuses the weights' multiply-adds: they may differ in the last bit)."""
     vid = tris.vid[t]
     (x0, y0), (x1, y1), (x2, y2) = (tuple(int(c) for c in tris.win_xy[i]) for i in vid)
     a = (y1 - y2, y2 - y0, y0 - y1)  # edge k is opposite vertex k: E_k = a_k (x - .) + b_k (y - .)
@@ -323,12 +324,25 @@ def fragment_at(tris, t, px, py):
     e_lo = edges(bx0 + lo, py)
     zr = z2 + float(e_lo[0]) * c0 + float(e_lo[1]) * c1
     z = np.float32(zr + zs * (px - bx0 - lo))
-    l0 = float(e[0]) * inv_area
-    l1 = float(e[1]) * inv_area
-    l2 = 1.0 - l0 - l1
-    q = [lk * float(tris.win_iw[i]) for lk, i in zip((l0, l1, l2), vid)]
-    s = 1.0 / (q[0] + q[1] + q[2])
-    return z, tuple(np.float32(qk * s) for qk in q)
+    planes = perspective_planes(tris, t)
+    dx, dy = np.float32(px - bx0), np.float32(py - int(tris.bbox[t, 1]))
+    q = [c + x * dx + y * dy for c, x, y in planes]
+    s = np.float32(1.0) / (q[0] + q[1] + q[2])
+    return z, tuple(qk * s for qk in q)
+
+
+def perspective_planes(tris, t):
+    """rasterize.perspective_planes as float32, for plain Python: the planes of l_k / w_k
+    from the centre of the box's bottom-left pixel."""
+    vid = tris.vid[t]
+    (x0, y0), (x1, y1), (x2, y2) = (tuple(int(c) for c in tris.win_xy[i]) for i in vid)
+    cx, cy = int(tris.bbox[t, 0]) * SUBPIXEL + HALF_PIXEL, int(tris.bbox[t, 1]) * SUBPIXEL + HALF_PIXEL
+    a = (y1 - y2, y2 - y0, y0 - y1)
+    b = (x2 - x1, x0 - x2, x1 - x0)
+    e = (a[0] * (cx - x1) + b[0] * (cy - y1), a[1] * (cx - x2) + b[1] * (cy - y2), a[2] * (cx - x0) + b[2] * (cy - y0))
+    inv_area = 1.0 / sum(e)
+    return [tuple(np.float32(v * float(tris.win_iw[i]) * inv_area) for v in (ek, ak * SUBPIXEL, bk * SUBPIXEL))
+            for ek, ak, bk, i in zip(e, a, b, vid)]
 
 
 # --- the winner -------------------------------------------------------------------------
@@ -386,23 +400,18 @@ def shade_again(g: DrawGeometry, t, px, py, size) -> tuple:
 def uv_derivatives(tris, t, px, py) -> tuple:
     """du/dx, dv/dx, du/dy, dv/dy across the 2x2 quad of pixel (px, py), from the
     perspective-correct uv at the quad's bottom-left pixel and its right and upper
-    neighbours, as interpolate_fragments takes them for a mipmapped texture."""
+    neighbours, as interpolate_fragments takes them for a mipmapped texture (from the
+    planes of U, V and S = 1 / w, relative to vertex 0's uv, in float64 here)."""
     vid = tris.vid[t]
-    (x0, y0), (x1, y1), (x2, y2) = (tuple(int(c) for c in tris.win_xy[i]) for i in vid)
-    iw = [float(tris.win_iw[i]) for i in vid]
+    planes = np.array(perspective_planes(tris, t), np.float64)  # (vertex, c x y)
     uvs = tris.varyings[vid, :2].astype(np.float64)
+    uvs -= uvs[0]
+    qx, qy = (px & ~1) - int(tris.bbox[t, 0]), (py & ~1) - int(tris.bbox[t, 1])
 
-    def uv_at(qx, qy):
-        cx, cy = qx * SUBPIXEL + HALF_PIXEL, qy * SUBPIXEL + HALF_PIXEL
-        e0 = (y1 - y2) * (cx - x1) + (x2 - x1) * (cy - y1)
-        e1 = (y2 - y0) * (cx - x2) + (x0 - x2) * (cy - y2)
-        e2 = (y0 - y1) * (cx - x0) + (x1 - x0) * (cy - y0)
-        inv_area = 1.0 / (e0 + e1 + e2)
-        l0, l1 = e0 * inv_area, e1 * inv_area
-        q = np.array([l0, l1, 1.0 - (e0 + e1) * inv_area]) * iw
+    def uv_at(dx, dy):
+        q = planes[:, 0] + planes[:, 1] * dx + planes[:, 2] * dy
         return (q @ uvs) / q.sum()
 
-    qx, qy = px & ~1, py & ~1
     a, right, up = uv_at(qx, qy), uv_at(qx + 1, qy), uv_at(qx, qy + 1)
     return tuple(np.float32(v) for v in (right[0] - a[0], right[1] - a[1], up[0] - a[0], up[1] - a[1]))
 

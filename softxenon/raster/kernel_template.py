@@ -85,7 +85,7 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
             while py <= py1:  # more than one pass only when the queue fills up
                 first = queued
                 py, queued = queue_rows(tris, t, py, py1, (token << 32) | t, ids, q, queued)
-                interpolate_fragments(tris, t, py0, first, queued, q, tex)
+                interpolate_fragments(tris, t, first, queued, q, tex)
                 interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
                                      np.uint64(first), np.uint64(queued))
                 if py <= py1 or queued >= BATCH:  # full, or a batch's worth

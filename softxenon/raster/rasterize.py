@@ -75,19 +75,6 @@ def top_left_bias(dx, dy):
 
 
 @shader_function
-def perspective_uv(l, iw, varyings, i):
-    """Perspective-correct (u, v) = varyings 0 and 1 of vertices i = (i0, i1, i2) at
-    barycentrics l = (l0, l1, l2), the vertices' 1 / w being iw."""
-    q0 = l[0] * iw[0]
-    q1 = l[1] * iw[1]
-    q2 = l[2] * iw[2]
-    r = 1.0 / (q0 + q1 + q2)
-    u = (q0 * varyings[i[0], 0] + q1 * varyings[i[1], 0] + q2 * varyings[i[2], 0]) * r
-    v = (q0 * varyings[i[0], 1] + q1 * varyings[i[1], 1] + q2 * varyings[i[2], 1]) * r
-    return u, v
-
-
-@shader_function
 def edge_functions(win_xy, vid, t, px, py):
     """Triangle t's edge steps and its three edge functions at the centre of pixel
     (px, py): (a0, b0, a1, b1, a2, b2, e0, e1, e2).  Edge k is opposite vertex k and
@@ -202,8 +189,8 @@ BATCH = 256  # fragments gathered before the shader runs over them (kernel_templ
 class Fragments(NamedTuple):
     """The fragments of pass 2 waiting for the fragment shader, column i each (room of
     them: a batch and a row, so a row always fits after a flush)."""
-    at_x: np.ndarray        # int64 (room,): the pixel's column
-    at_y: np.ndarray        # int64 (room,): and its row
+    at_x: np.ndarray        # int32 (room,): the pixel's column (32 bits: a lane of a float32 loop)
+    at_y: np.ndarray        # int32 (room,): and its row
     weights: np.ndarray     # float32 (3, room): perspective-correct barycentrics
     duvs: np.ndarray        # float32 (4, room): du/dx, dv/dx, du/dy, dv/dy (mipmaps only)
     frag: np.ndarray        # float32 (V, room): the interpolated varyings
@@ -212,7 +199,7 @@ class Fragments(NamedTuple):
 
 @njit(cache=True, inline="always")
 def fragment_queue(n_varyings, room):
-    return Fragments(np.empty(room, dtype=np.int64), np.empty(room, dtype=np.int64),
+    return Fragments(np.empty(room, dtype=np.int32), np.empty(room, dtype=np.int32),
                      np.empty((3, room), dtype=np.float32), np.zeros((4, room), dtype=np.float32),
                      np.empty((n_varyings, room), dtype=np.float32), np.empty(room, dtype=np.uint32))
 
@@ -255,63 +242,85 @@ def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
     return np.int64(q)
 
 
-# "contract": multiply-adds fused (jit.py); the edge values stay exact, their products
-# being integers below 2**53
+@shader_function
+def perspective_planes(tris, t):
+    """The planes of q_k = l_k / w_k, vertex k's screen-space barycentric over its clip w,
+    across triangle t: q_k = c_k + x_k dx + y_k dy at dx pixels right and dy up from the
+    centre of its bounding box's bottom-left pixel, as ((c0, x0, y0), (c1, ..), (c2, ..)).
+    Worked out in float64 from the exact edge functions, once per triangle."""
+    vid, win_iw = tris.vid, tris.win_iw
+    a0, b0, a1, b1, a2, b2, e0, e1, e2 = edge_functions(tris.win_xy, vid, t, tris.bbox[t, 0], tris.bbox[t, 1])
+    inv_area = 1.0 / (e0 + e1 + e2)
+    s0, s1, s2 = win_iw[vid[t, 0]] * inv_area, win_iw[vid[t, 1]] * inv_area, win_iw[vid[t, 2]] * inv_area
+    return ((e0 * s0, a0 * SUBPIXEL * s0, b0 * SUBPIXEL * s0), (e1 * s1, a1 * SUBPIXEL * s1, b1 * SUBPIXEL * s1),
+            (e2 * s2, a2 * SUBPIXEL * s2, b2 * SUBPIXEL * s2))
+
+
+@shader_function
+def plane32(plane):
+    """A plane's three coefficients as float32, what the fragment loops take."""
+    return np.float32(plane[0]), np.float32(plane[1]), np.float32(plane[2])
+
+
+@shader_function
+def uv_planes(planes, varyings, i0, i1, i2):
+    """The planes of U = sum q_k (u_k - u_0), V likewise, and S = sum q_k (1 / w) from
+    the perspective planes: u - u_0 = U / S.  Relative to vertex 0's (u, v), so that the
+    derivatives below lose nothing to a large offset of the coordinates (a tiled texture)."""
+    du1, du2 = float(varyings[i1, 0]) - float(varyings[i0, 0]), float(varyings[i2, 0]) - float(varyings[i0, 0])
+    dv1, dv2 = float(varyings[i1, 1]) - float(varyings[i0, 1]), float(varyings[i2, 1]) - float(varyings[i0, 1])
+    p0, p1, p2 = planes
+    pu = (p1[0] * du1 + p2[0] * du2, p1[1] * du1 + p2[1] * du2, p1[2] * du1 + p2[2] * du2)
+    pv = (p1[0] * dv1 + p2[0] * dv2, p1[1] * dv1 + p2[1] * dv2, p1[2] * dv1 + p2[2] * dv2)
+    ps = (p0[0] + p1[0] + p2[0], p0[1] + p1[1] + p2[1], p0[2] + p1[2] + p2[2])
+    return plane32(pu), plane32(pv), plane32(ps)
+
+
+ONE = np.float32(1.0)
+
+
+# "contract": multiply-adds fused (jit.py)
 @njit_noalias(cache=True, forceinline=True, error_model="numpy", fastmath={"contract"})
-def interpolate_fragments(tris, t, py0, lo, hi, q, tex):
+def interpolate_fragments(tris, t, lo, hi, q, tex):
     """Perspective-correct weights (and uv derivatives, for a mipmapped texture) of queued
     fragments lo..hi, all of triangle t (interpolate_varyings then applies the weights to
-    the varyings): loops over the fragments with no branch, which LLVM runs 8 at a time.
-    The edge functions are taken at (bbox x0, py0).  noalias: its arrays never overlap;
-    the loop counters are unsigned, so no index can be negative."""
+    the varyings): loops over the fragments with no branch and no float64, which LLVM
+    runs 16 at a time with AVX-512, 8 with AVX2.  The planes are float32 from the box's
+    corner (perspective_planes), so their terms stay about the size of the weights.
+    noalias: its arrays never overlap; the loop counters are unsigned, so no index can be
+    negative."""
     lo, hi = np.uint64(lo), np.uint64(hi)
-    vid, win_iw, varyings = tris.vid, tris.win_iw, tris.varyings
     at_x, at_y, weights, duvs = q.at_x, q.at_y, q.weights, q.duvs
-    px0 = tris.bbox[t, 0]
-    i0, i1, i2 = vid[t, 0], vid[t, 1], vid[t, 2]
-    a0, b0, a1, b1, a2, b2, e00, e10, e20 = edge_functions(tris.win_xy, vid, t, px0, py0)
-    inv_area = 1.0 / (e00 + e10 + e20)
-    iw0, iw1, iw2 = win_iw[i0], win_iw[i1], win_iw[i2]
-    # The edge functions in float64: still exact (integers below 2**53, see
-    # conventions.GUARD_BAND), and a float multiply is one instruction where a 64-bit
-    # integer one is three.
-    e00, e10 = float(e00), float(e10)
-    sa0, sb0, sa1, sb1 = float(a0 * SUBPIXEL), float(b0 * SUBPIXEL), float(a1 * SUBPIXEL), float(b1 * SUBPIXEL)
+    px0, py0 = tris.bbox[t, 0], tris.bbox[t, 1]
+    planes = perspective_planes(tris, t)
+    (c0, x0, y0), (c1, x1, y1), (c2, x2, y2) = plane32(planes[0]), plane32(planes[1]), plane32(planes[2])
     for i in range(lo, hi):
-        dx, dy = float(at_x[i] - px0), float(at_y[i] - py0)
-        l0 = (e00 + (sa0 * dx + sb0 * dy)) * inv_area  # the exact edge value, then scaled
-        l1 = (e10 + (sa1 * dx + sb1 * dy)) * inv_area
-        l2 = 1.0 - l0 - l1
-        q0 = l0 * iw0  # perspective correction: weights by 1/w, renormalised
-        q1 = l1 * iw1
-        q2 = l2 * iw2
-        s = 1.0 / (q0 + q1 + q2)
+        dx, dy = np.float32(np.int32(at_x[i] - px0)), np.float32(np.int32(at_y[i] - py0))  # exact
+        q0 = c0 + x0 * dx + y0 * dy  # perspective correction: weights by 1/w, renormalised
+        q1 = c1 + x1 * dx + y1 * dy
+        q2 = c2 + x2 * dx + y2 * dy
+        s = ONE / (q0 + q1 + q2)
         weights[0, i] = q0 * s
         weights[1, i] = q1 * s
         weights[2, i] = q2 * s
     if filter_of(tex) == FILTER_MIPMAP:  # a constant: compiled once per filter
+        (uc, ux, uy), (vc, vx, vy), (sc, sx, sy) = uv_planes(planes, tris.varyings, tris.vid[t, 0],
+                                                             tris.vid[t, 1], tris.vid[t, 2])
         # uv derivatives across the 2x2 quad each pixel belongs to, as a GPU takes them
-        # (the quad's other pixels need not be covered)
+        # (the quad's other pixels need not be covered): from its bottom-left pixel a,
+        # u_b - u_a = (U_a + U_x) / (S_a + S_x) - U_a / S_a = (U_x S_a - U_a S_x) / (S_a S_b)
         for i in range(lo, hi):
-            px, py = at_x[i], at_y[i]
-            qx = float((px & ~1) - px0)  # the quad's bottom-left pixel, from (px0, py0)
-            qy = float((py & ~1) - py0)
-            ea0 = e00 + (sa0 * qx + sb0 * qy)
-            ea1 = e10 + (sa1 * qx + sb1 * qy)
-            ua, va = perspective_uv((ea0 * inv_area, ea1 * inv_area, 1.0 - (ea0 + ea1) * inv_area),
-                                    (iw0, iw1, iw2), varyings, (i0, i1, i2))
-            eb0 = ea0 + sa0
-            eb1 = ea1 + sa1
-            ub, vb = perspective_uv((eb0 * inv_area, eb1 * inv_area, 1.0 - (eb0 + eb1) * inv_area),
-                                    (iw0, iw1, iw2), varyings, (i0, i1, i2))
-            ec0 = ea0 + sb0
-            ec1 = ea1 + sb1
-            uc, vc = perspective_uv((ec0 * inv_area, ec1 * inv_area, 1.0 - (ec0 + ec1) * inv_area),
-                                    (iw0, iw1, iw2), varyings, (i0, i1, i2))
-            duvs[0, i] = ub - ua
-            duvs[1, i] = vb - va
-            duvs[2, i] = uc - ua
-            duvs[3, i] = vc - va
+            qx = np.float32(np.int32((at_x[i] & ~1) - px0))
+            qy = np.float32(np.int32((at_y[i] & ~1) - py0))
+            ua = uc + ux * qx + uy * qy
+            va = vc + vx * qx + vy * qy
+            sa = sc + sx * qx + sy * qy
+            rx = ONE / (sa * (sa + sx))
+            ry = ONE / (sa * (sa + sy))
+            duvs[0, i] = (ux * sa - ua * sx) * rx
+            duvs[1, i] = (vx * sa - va * sx) * rx
+            duvs[2, i] = (uy * sa - ua * sy) * ry
+            duvs[3, i] = (vy * sa - va * sy) * ry
 
 
 @njit(cache=True, nogil=True)
