@@ -32,7 +32,7 @@ import time
 
 from softxenon.serve.session import Frame, Session
 from softxenon.viewer import controls, overlay
-from softxenon.viewer.app import FrameRate
+from softxenon.viewer.app import FrameRate, ShadingWait
 from softxenon.viewer.inspection import Inspector
 
 IDLE_WAIT = 0.25  # seconds between turns with nothing to do (the readout's refresh)
@@ -133,7 +133,7 @@ class Stream:
         rate = FrameRate()
         views = ViewerViews(self.renderer, self.draws)  # V: the buffer views
         inspector = Inspector()
-        drawn = waiting_since = last_key = None
+        wait, last_key = ShadingWait(), None
         fps, fps_at = None, 0.0
         previous = time.perf_counter()
         while True:
@@ -141,15 +141,10 @@ class Stream:
             controls.update(state, now - previous)
             previous = now
             await self._screenshots()
-            # no frame waits for a compile: until the state's shading is ready, frames keep
-            # the one they have (before the first: none, and the readout says why)
-            if self.renderer.ready(BUILTIN[state.shading], self.draws):
-                drawn, waiting_since = state.shading, None
-            else:
-                waiting_since = waiting_since or now
-            compiling = (None if waiting_since is None else
-                         f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
-            compiling = "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
+            # until the state's shading is ready, frames keep the one they have (before the
+            # first: none, and the readout says why)
+            compiling = wait.update(self.renderer, state, self.draws, views, now)
+            drawn = wait.drawn
             key = (controls.render_key(state), drawn, views.shown)
             rendered = drawn is not None and key != last_key and self.session.anyone_ready(self.latest)
             if rendered:

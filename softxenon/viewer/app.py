@@ -134,6 +134,27 @@ class FrameRate:
         return self.total_frames / self.total_time if self.total_time > 0 else None
 
 
+class ShadingWait:
+    """No frame waits for a compile: the shading the frames have (``drawn``: the state's
+    once its programs are ready, else the one they had, None before the first) and the
+    readout's line saying what compiles meanwhile.  The window's loop and serve's use it."""
+
+    def __init__(self):
+        self.drawn = None  # the shading the frames have
+        self.since = None  # when the state's shading started to wait for its programs
+
+    def update(self, renderer, state, draws, views, now) -> str | None:
+        """After the state changed (or time went by): what the readout says compiles."""
+        from softxenon.shaders import BUILTIN
+        if renderer.ready(BUILTIN[state.shading], draws):
+            self.drawn, self.since = state.shading, None
+        else:
+            self.since = self.since or now
+        compiling = (None if self.since is None else
+                     f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - self.since:.0f} s")
+        return "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
+
+
 def _sha(image) -> str:
     return hashlib.sha256(image.tobytes()).hexdigest()
 
@@ -267,8 +288,7 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
     views = ViewerViews(renderer, draws)  # V: the buffer views
     inspector = Inspector()
     frame = None
-    drawn = None  # the shading the frames have: the state's, once its programs are ready
-    waiting_since = None  # when the state's shading started to wait for its programs
+    drawn, wait = None, ShadingWait()  # the shading the frames have
     last_key = last_text = last_dumped = None
     last_render_end = None
     frames = 0
@@ -292,15 +312,10 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
             previous = time.perf_counter()
             continue
 
-        # no frame waits for a compile: until the state's shading is ready, frames keep
-        # the one they have (before the first: the dark frame), saying what compiles
-        if renderer.ready(BUILTIN[state.shading], draws):
-            drawn, waiting_since = state.shading, None
-        else:
-            waiting_since = waiting_since or now
-        compiling = (None if waiting_since is None else
-                     f"compiling {overlay.SHADING_NAMES[state.shading]}... {now - waiting_since:.0f} s")
-        compiling = "\n".join(filter(None, (compiling, views.choose(state.view, now)))) or None
+        # until the state's shading is ready, frames keep the one they have (before the
+        # first: the dark frame), saying what compiles
+        compiling = wait.update(renderer, state, draws, views, now)
+        drawn = wait.drawn
 
         # --shader: the user's program once it has compiled (until then, the shading's)
         user = shader.program if shader is not None else None
