@@ -44,8 +44,7 @@ class Renderer:
         if not programs.JIT_ENABLED:
             return []
         tried = {job for w in self.warmups for job in w.jobs}  # under way, done, or failed
-        jobs = warmup.loader_jobs() if loader else []
-        jobs += [job for job in warmup.needed_jobs(list(program_list), draws) if job not in tried]
+        jobs = (warmup.loader_jobs() if loader else []) + warmup.needed_jobs(list(program_list), draws)
         jobs = [job for job in jobs if job not in tried]
         if not jobs:
             return []
@@ -55,7 +54,7 @@ class Renderer:
             print(f"softxenon: warning: cannot compile in the background ({exc})", file=sys.stderr)
             return []
         self.warmups.append(w)
-        names = list(dict.fromkeys(name for name, _ in jobs if (name, _) != warmup.LOADER))
+        names = list(dict.fromkeys(job[0] for job in jobs if job != warmup.LOADER))
         listed = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
         what = [f"the {listed} shader program{'s' if len(names) > 1 else ''}"] if names else []
         what = (["the OBJ loader"] if warmup.LOADER in jobs else []) + what
