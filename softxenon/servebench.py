@@ -6,11 +6,15 @@ headless Chromium (Debian's ``chromium`` and ``chromium-driver``, driven by sele
 the test command installs) on its page.  The page holds J, so the light moves and every
 frame is new; the frames the page has drawn (``window.softxenon.frames``) over a few
 seconds give the frame rate.  The server's own line when it stops gives its render and
-encode times: the encode's share is what the browser costs beyond the render.
+encode times: the encode's share is what the browser costs beyond the render.  On Linux,
+the CPU time the server and each of Chromium's processes (by type: browser, renderer,
+gpu-process, utility) spent over those seconds, per frame drawn, says where the two cores
+went.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import signal
@@ -44,6 +48,49 @@ def _browser(profile):
     return webdriver.Chrome(service=Service(driver), options=options), None
 
 
+def cpu_seconds(root: int) -> dict:
+    """The CPU seconds (user and system) so far of process ``root`` and its descendants,
+    summed by Chromium process type (``--type=``; "browser" without one, "server" for
+    ``root`` when it is not Chromium): read from /proc, so {} where there is none."""
+    parents = {}
+    for name in os.listdir("/proc") if os.path.isdir("/proc") else ():
+        stat = _stat(name) if name.isdigit() else None
+        if stat is not None:
+            parents[int(name)] = stat
+    seconds, todo = {}, [root]
+    while todo:
+        pid = todo.pop()
+        todo += [p for p, (ppid, _) in parents.items() if ppid == pid]
+        if pid in parents:
+            kind = _process_type(pid, root)
+            seconds[kind] = seconds.get(kind, 0.0) + parents[pid][1]
+    return seconds
+
+
+def _stat(pid: str):
+    """(parent pid, CPU seconds) of a process, or None once it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return int(fields[1]), (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _process_type(pid: int, root: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline") as f:
+            line = f.read().replace("\0", " ")  # Chromium rewrites its argv as one string
+    except OSError:
+        line = ""
+    kind = re.search(r"--type=(\S+)", line)
+    if kind is not None:
+        return kind.group(1)
+    if "chrom" in line.split(" ", 1)[0]:
+        return "browser" if "chromedriver" not in line.split(" ", 1)[0] else "chromedriver"
+    return "server" if pid == root else "other"
+
+
 def _wait(condition, timeout):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -66,7 +113,7 @@ def time_serve(seconds: float = SECONDS) -> dict:
             address = re.search(r"http://\S+", server.stdout.readline() or "")
             if address is None:
                 return dict(error="the server printed no address")
-            fps = _page_rate(driver, address.group(0), seconds)
+            fps, cpu = _page_rate(driver, address.group(0), seconds, server.pid)
         finally:
             driver.quit()
             server.send_signal(signal.SIGINT)
@@ -82,26 +129,31 @@ def time_serve(seconds: float = SECONDS) -> dict:
         return dict(error=(err or "").strip()[-500:] or "no summary from the server")
     render_ms, encode_ms = float(summary.group(2)), float(summary.group(4))
     return dict(fps=fps, size=SIZE, shading="phong", format=summary.group(3).lower(), render_ms=render_ms,
-                encode_ms=encode_ms, encode_share=encode_ms / render_ms)
+                encode_ms=encode_ms, encode_share=encode_ms / render_ms, cpu_ms=cpu)
 
 
-def _page_rate(driver, address, seconds):
-    """The page's frames per second while it holds J (a str saying what failed instead)."""
+def _page_rate(driver, address, seconds, server):
+    """The page's frames per second while it holds J (a str saying what failed instead),
+    and the CPU milliseconds per frame drawn of the server and of each of Chromium's
+    process types meanwhile."""
     from selenium.webdriver.common.action_chains import ActionChains
 
     frames = lambda: driver.execute_script("return window.softxenon && window.softxenon.frames") or 0  # noqa: E731
     driver.get(address)
     if not _wait(lambda: frames() >= 1, 180):  # the first frame may compile the programs
-        return "no frame reached the page within 180 s"
+        return "no frame reached the page within 180 s", {}
+    browser = driver.service.process.pid  # chromedriver, Chromium's parent
     ActionChains(driver).key_down("j").perform()
     try:
         time.sleep(1.0)  # the hold under way
-        f0, t0 = frames(), time.perf_counter()
+        f0, t0, c0 = frames(), time.perf_counter(), {**cpu_seconds(server), **cpu_seconds(browser)}
         time.sleep(seconds)
-        f1, t1 = frames(), time.perf_counter()
+        f1, t1, c1 = frames(), time.perf_counter(), {**cpu_seconds(server), **cpu_seconds(browser)}
     finally:
         ActionChains(driver).key_up("j").perform()
-    return (f1 - f0) / (t1 - t0)
+    drawn = max(f1 - f0, 1)
+    cpu = {kind: 1000 * (c1[kind] - c0.get(kind, 0.0)) / drawn for kind in c1 if kind not in ("chromedriver", "other")}
+    return drawn / (t1 - t0), cpu
 
 
 def format_serve(s: dict, viewer: dict | None) -> str:
@@ -113,4 +165,8 @@ def format_serve(s: dict, viewer: dict | None) -> str:
     window = (viewer or {}).get("phong") or {}
     if "fps" in window:
         line += f"; {100 * s['fps'] / window['fps']:.0f} % of the window's {window['fps']:.1f} fps (this run)"
+    cpu = {kind: ms for kind, ms in (s.get("cpu_ms") or {}).items() if ms >= 0.05}
+    if cpu:  # the server first, then Chromium's busy process types, busiest first
+        kinds = sorted(cpu, key=lambda kind: (kind != "server", -cpu[kind]))
+        line += "\n  CPU ms per frame drawn: " + ", ".join(f"{kind} {cpu[kind]:.1f}" for kind in kinds)
     return line

@@ -278,12 +278,6 @@ class ViewerViews:
             return self.renderer.render_rgba(scene, program=program, draws=self.draws)
         return gl_rows(render_view(scene, self.shown, self.renderer, program, draws=self.draws).image)
 
-    def frame_rgb(self, scene, program) -> np.ndarray:
-        """The same frame top-down, (H, W, 3) RGB as a PNG holds it (softxenon serve's form)."""
-        if self.shown == "shaded":
-            return self.renderer.render(scene, program=program, draws=self.draws)
-        return render_view(scene, self.shown, self.renderer, program, draws=self.draws).image
-
 
 # --- colours ------------------------------------------------------------------------------
 

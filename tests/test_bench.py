@@ -5,6 +5,9 @@ No timing asserts: machines are noisy; only that the numbers are there and posit
 
 import json
 import os
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -173,7 +176,22 @@ def test_serve_case_reports_its_rate_beside_the_window(monkeypatch):
              encode_share=0.15)
     line = servebench.format_serve(s, {"phong": {"fps": 50.0}})
     assert "45.0 fps at 800x600" in line and "15 % of the render" in line and "90 % of the window's 50.0 fps" in line
+    cpu = dict(server=18.04, browser=0.8, renderer=4.75, **{"gpu-process": 1.0})
+    line = servebench.format_serve(dict(s, cpu_ms=cpu), None)
+    assert line.endswith("\n  CPU ms per frame drawn: server 18.0, renderer 4.8, gpu-process 1.0, browser 0.8")
     monkeypatch.setattr(servebench.shutil, "which", lambda name: None)
     assert servebench.time_serve() == {"skipped": "needs Debian's chromium and chromium-driver "
                                                   "(scripts/test installs them)"}
     assert "not measured (needs Debian's chromium" in servebench.format_serve(servebench.time_serve(), None)
+
+def test_cpu_seconds_sums_a_process_tree_by_chromium_type():
+    from softxenon import servebench
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        seconds = servebench.cpu_seconds(os.getpid())
+    finally:
+        child.kill()
+        child.wait()
+    # this process and its child (neither Chromium): this one is "server", the child "other"
+    assert {"server", "other"} <= set(seconds)
+    assert 0 < seconds["server"] <= time.process_time() + 0.1  # its own CPU time, in seconds

@@ -21,7 +21,8 @@ import servekit
 from conftest import REPO
 from softxenon.serve.command import url
 from softxenon.serve.server import COOKIE, is_loopback, make_app
-from softxenon.serve.stream import unpack
+from softxenon.serve.stream import encode, encode_frame, unpack
+from softxenon.viewer.window import gl_rows
 
 TOKEN = "0123456789abcdef"
 
@@ -109,6 +110,17 @@ def test_jpeg_frames_are_the_render_within_jpegs_error():
             # quality 90 with 4:2:0 chroma on a star field at 96x72: 30 dB or better
             assert 10 * np.log10(255 ** 2 / mse) > 30
     run(main())
+
+
+@pytest.mark.parametrize("lossless", [False, True])
+def test_a_frame_encodes_in_place_as_its_top_down_rgb_does(lossless):
+    # the window's form (bottom-up RGBA) read in place: the same file, byte for byte, as
+    # the top-down RGB image; rows and columns all differ, and the alpha is not 255
+    rng = np.random.default_rng(21)
+    image = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    frame = gl_rows(image)
+    frame[..., 3] = rng.integers(0, 256, frame.shape[:2])
+    assert encode_frame(frame, lossless) == encode(image, lossless)
 
 
 def test_a_held_key_streams_frames_and_they_stop_when_it_is_let_go():

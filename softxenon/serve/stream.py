@@ -4,8 +4,8 @@ messages for the pages, as the GLFW viewer's loop turns its state into window fr
 Each turn: :func:`controls.update` with the time since the last (the held keys, per
 second), then, if anything a frame depends on changed and some page can take a frame,
 :func:`controls.apply_to_scene` and one render and encode, in a worker thread (the
-pipeline's kernels and Pillow's encoders release the GIL, so the pages' messages are read
-meanwhile).  Nothing changes, or every page still has a frame on its way: nothing is
+pipeline's kernels release the GIL, so the pages' messages are read meanwhile; Pillow's
+JPEG encoder holds it, so encoding beside the next render would only slow that render).  Nothing changes, or every page still has a frame on its way: nothing is
 rendered.  No frame waits for numba: until a shading's programs are ready (compiled in
 worker processes, softxenon.warmup), the frames keep the shading they have.
 
@@ -34,6 +34,7 @@ from softxenon.serve.session import Frame, Session
 from softxenon.viewer import controls, overlay
 from softxenon.viewer.app import FrameRate, ShadingWait
 from softxenon.viewer.inspection import Inspector
+from softxenon.viewer.window import top_down
 
 IDLE_WAIT = 0.25  # seconds between turns with nothing to do (the readout's refresh)
 HELD_WAIT = 0.02  # ... while a key is held that changes nothing (R alone)
@@ -48,6 +49,21 @@ def encode(image, lossless: bool = False, quality: int = 90) -> bytes:
         Image.fromarray(image).save(buffer, format="PNG", compress_level=1)
     else:
         Image.fromarray(image).save(buffer, format="JPEG", quality=quality)
+    return buffer.getvalue()
+
+
+def encode_frame(frame, lossless: bool = False, quality: int = 90) -> bytes:
+    """A frame as the window takes it (bottom-up RGBA rows, C-contiguous) as :func:`encode`
+    writes its top-down RGB: the JPEG encoder reads the frame's rows in place, bottom row
+    last, and skips the alpha byte (no copy, no conversion first)."""
+    if lossless:
+        return encode(top_down(frame), True)
+    from PIL import Image
+
+    h, w = frame.shape[:2]
+    image = Image.frombuffer("RGBX", (w, h), frame, "raw", "RGBX", 0, -1)  # -1: rows bottom-up
+    buffer = io.BytesIO()
+    image.save(buffer, format="JPEG", quality=quality)
     return buffer.getvalue()
 
 
@@ -167,16 +183,16 @@ class Stream:
         """One frame of the shown view rendered and encoded (in a worker thread); the
         render's seconds."""
         start = time.perf_counter()
-        image = views.frame_rgb(self.scene, program)
+        frame = views.frame_rgba(self.scene, program)
         rendered = time.perf_counter()
-        data = encode(image, self.lossless, self.quality)
+        data = encode_frame(frame, self.lossless, self.quality)
         self.frames += 1
         if self.frames > 1:  # the first frame loads the compiled shaders: not counted
             self.render_time += rendered - start
             self.encode_time += time.perf_counter() - rendered
-        h, w = image.shape[:2]
+        h, w = frame.shape[:2]
         header = {"type": "frame", "frame": self.frames, "format": self.format, "width": w, "height": h}
-        self.image, self.latest = image, Frame(self.frames, message(header, data))
+        self.image, self.latest = top_down(frame), Frame(self.frames, message(header, data))
         return rendered - start
 
     async def _inspect(self, inspector, state, frame_key, program, shaded) -> None:

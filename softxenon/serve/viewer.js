@@ -16,7 +16,9 @@
 
 (() => {
   const canvas = document.getElementById("frame");
-  const context = canvas.getContext("2d");
+  // opaque frames, drawn as they come: the compositor blends nothing under them, and the
+  // canvas may skip the page's compositing (low latency)
+  const context = canvas.getContext("2d", { alpha: false, desynchronized: true });
   const readout = document.getElementById("readout");
   const link = document.getElementById("link");
   const help = document.getElementById("help");
@@ -114,10 +116,11 @@
 
   let drawing = false;  // a frame is being decoded and drawn
   let next = null;      // the frame that came meanwhile: only the newest is kept
+  const text = new TextDecoder();
 
   function onBinary(buffer) {
     const length = new DataView(buffer).getUint32(0);
-    const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, length)));
+    const header = JSON.parse(text.decode(new Uint8Array(buffer, 4, length)));
     const png = header.type === "screenshot" || header.format === "png";
     const file = new Blob([new Uint8Array(buffer, 4 + length)], { type: png ? "image/png" : "image/jpeg" });
     if (header.type === "screenshot") {
@@ -137,7 +140,9 @@
     while (next) {
       const { header, file } = next;
       next = null;
-      const bitmap = await createImageBitmap(file, { colorSpaceConversion: "none", premultiplyAlpha: "none" });
+      // decoded off the main thread; an untagged JPEG or PNG is sRGB already, like the
+      // canvas (asking for no colour conversion or no premultiplying only adds a pass on the main thread)
+      const bitmap = await createImageBitmap(file);
       if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
         canvas.width = bitmap.width;
         canvas.height = bitmap.height;
