@@ -142,6 +142,21 @@ def test_the_page_drives_the_viewer_with_real_keys_and_shows_its_frames(browser,
     assert "fps" in browser.find_element(By.ID, "link").text
 
 
+def test_a_jpeg_frame_is_drawn_as_libjpeg_turbo_decodes_it(browser):
+    # the canvas against Pillow's decoding of the frame sent (libjpeg-turbo too, its chroma
+    # upsampled smoothly): a decoder that upsampled it coarsely would be off by tens of
+    # levels at the stars' edges, and by more than a level on average
+    s = servekit.Threaded(size=(160, 120), lossless=False)
+    try:
+        browser.get(s.url)
+        wait_for(lambda: page_frames(browser)["frames"] >= 1, what="the first frame")
+        shown, sent = canvas_pixels(browser), servekit.decode(s.call(lambda: s.stream.latest.payload))[1]
+    finally:
+        s.stop()
+    diff = np.abs(shown.astype(int) - sent)
+    assert diff.mean() < 0.25 and diff.max() <= 8
+
+
 def test_a_second_page_sees_the_same_frame_and_bad_clients_leave_it_serving(browser, server):
     browser.get(server.url)
     wait_for(lambda: page_frames(browser)["frames"] >= 1, what="the first frame")

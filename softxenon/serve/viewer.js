@@ -121,35 +121,43 @@
   function onBinary(buffer) {
     const length = new DataView(buffer).getUint32(0);
     const header = JSON.parse(text.decode(new Uint8Array(buffer, 4, length)));
-    const png = header.type === "screenshot" || header.format === "png";
-    const file = new Blob([new Uint8Array(buffer, 4 + length)], { type: png ? "image/png" : "image/jpeg" });
+    const type = header.type === "screenshot" || header.format === "png" ? "image/png" : "image/jpeg";
+    const bytes = new Uint8Array(buffer, 4 + length);  // the image file, not copied
     if (header.type === "screenshot") {
-      download(file, header.name);
+      download(new Blob([bytes], { type }), header.name);
       return;
     }
     // taken: the server may send the next one, which renders while this one decodes
     send({ type: "ack", frame: header.frame });
     received.push([performance.now(), buffer.byteLength]);
     window.softxenon.bytes += buffer.byteLength;
-    next = { header, file };
+    next = { header, bytes, type };
     if (!drawing) draw();
   }
 
   async function draw() {
     drawing = true;
     while (next) {
-      const { header, file } = next;
+      const { header, bytes, type } = next;
       next = null;
-      // decoded off the main thread; an untagged JPEG or PNG is sRGB already, like the
-      // canvas (asking for no colour conversion or no premultiplying only adds a pass on the main thread)
-      const bitmap = await createImageBitmap(file);
-      if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
-        canvas.width = bitmap.width;
-        canvas.height = bitmap.height;
+      // decoded off the main thread, as libjpeg-turbo decodes it (WebCodecs' ImageDecoder
+      // would save the Blob but draws a JPEG's chroma coarser).  An untagged JPEG or PNG is
+      // sRGB already, as the canvas is: asking for no colour conversion or no premultiplying
+      // would only add a pass.
+      let image;
+      try {
+        image = await createImageBitmap(new Blob([bytes], { type }));
+      } catch (error) {  // not an image after all: the next frame will be
+        console.warn("softxenon: a frame did not decode:", error);
+        continue;
+      }
+      if (canvas.width !== header.width || canvas.height !== header.height) {
+        canvas.width = header.width;
+        canvas.height = header.height;
         place();
       }
-      context.drawImage(bitmap, 0, 0);
-      bitmap.close();
+      context.drawImage(image, 0, 0);
+      image.close();
       window.softxenon.frames += 1;
       window.softxenon.frame = header.frame;  // the frame on the canvas
     }
