@@ -14,6 +14,7 @@ went.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -91,6 +92,21 @@ def _process_type(pid: int, root: int) -> str:
     return "server" if pid == root else "other"
 
 
+@contextlib.contextmanager
+def _interruptible_children():
+    """Children started here take SIGINT (the server's Ctrl+C, its summary line) even where
+    this process ignores it, as a shell's background job does: an ignored signal stays
+    ignored across exec, a handled one does not."""
+    ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _wait(condition, timeout):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -107,8 +123,9 @@ def time_serve(seconds: float = SECONDS) -> dict:
         driver, why = _browser(profile)
         if driver is None:
             return dict(skipped=why)
-        server = subprocess.Popen([sys.executable, "-m", "softxenon", "serve", "--port", "0", "--size", SIZE,
-                                   "--shading", "phong"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        with _interruptible_children():
+            server = subprocess.Popen([sys.executable, "-m", "softxenon", "serve", "--port", "0", "--size", SIZE,
+                                       "--shading", "phong"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             address = re.search(r"http://\S+", server.stdout.readline() or "")
             if address is None:

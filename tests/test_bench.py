@@ -195,3 +195,16 @@ def test_cpu_seconds_sums_a_process_tree_by_chromium_type():
     # this process and its child (neither Chromium): this one is "server", the child "other"
     assert {"server", "other"} <= set(seconds)
     assert 0 < seconds["server"] <= time.process_time() + 0.1  # its own CPU time, in seconds
+
+
+def test_the_serve_case_stops_its_server_with_sigint_even_as_a_background_job():
+    # a shell's background job ignores SIGINT, and so would the server it starts, which then
+    # never prints its summary: the child started inside must take SIGINT again
+    probe = ("import signal, subprocess, sys; from softxenon import servebench; "
+             "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+             "with servebench._interruptible_children():\n"
+             "    child = subprocess.run([sys.executable, '-c', 'import signal; print(signal.getsignal(signal.SIGINT))'],"
+             " capture_output=True, text=True)\n"
+             "print(child.stdout.strip(), signal.getsignal(signal.SIGINT) is signal.SIG_IGN)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["<built-in", "function", "default_int_handler>", "True"]  # the child's, this one's
