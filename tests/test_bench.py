@@ -5,6 +5,9 @@ No timing asserts: machines are noisy; only that the numbers are there and posit
 
 import json
 import os
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -173,7 +176,35 @@ def test_serve_case_reports_its_rate_beside_the_window(monkeypatch):
              encode_share=0.15)
     line = servebench.format_serve(s, {"phong": {"fps": 50.0}})
     assert "45.0 fps at 800x600" in line and "15 % of the render" in line and "90 % of the window's 50.0 fps" in line
+    cpu = dict(server=18.04, browser=0.8, renderer=4.75, **{"gpu-process": 1.0})
+    line = servebench.format_serve(dict(s, cpu_ms=cpu), None)
+    assert line.endswith("\n  CPU ms per frame drawn: server 18.0, renderer 4.8, gpu-process 1.0, browser 0.8")
     monkeypatch.setattr(servebench.shutil, "which", lambda name: None)
     assert servebench.time_serve() == {"skipped": "needs Debian's chromium and chromium-driver "
                                                   "(scripts/test installs them)"}
     assert "not measured (needs Debian's chromium" in servebench.format_serve(servebench.time_serve(), None)
+
+def test_cpu_seconds_sums_a_process_tree_by_chromium_type():
+    from softxenon import servebench
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        seconds = servebench.cpu_seconds(os.getpid())
+    finally:
+        child.kill()
+        child.wait()
+    # this process and its child (neither Chromium): this one is "server", the child "other"
+    assert {"server", "other"} <= set(seconds)
+    assert 0 < seconds["server"] <= time.process_time() + 0.1  # its own CPU time, in seconds
+
+
+def test_the_serve_case_stops_its_server_with_sigint_even_as_a_background_job():
+    # a shell's background job ignores SIGINT, and so would the server it starts, which then
+    # never prints its summary: the child started inside must take SIGINT again
+    probe = ("import signal, subprocess, sys; from softxenon import servebench; "
+             "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+             "with servebench._interruptible_children():\n"
+             "    child = subprocess.run([sys.executable, '-c', 'import signal; print(signal.getsignal(signal.SIGINT))'],"
+             " capture_output=True, text=True)\n"
+             "print(child.stdout.strip(), signal.getsignal(signal.SIGINT) is signal.SIG_IGN)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["<built-in", "function", "default_int_handler>", "True"]  # the child's, this one's
