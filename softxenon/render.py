@@ -88,12 +88,12 @@ class Renderer:
         self._queue_frame(scene, program, cull_back, draws)
         return self.pipeline.image()  # resolves the queue: every visible pixel shaded once
 
-    def render_rgba(self, scene: scenes.Scene, program: ShaderProgram | None = None, cull_back=False,
+    def render_bgra(self, scene: scenes.Scene, program: ShaderProgram | None = None, cull_back=False,
                     draws: list | None = None) -> np.ndarray:
-        """The same frame as OpenGL reads it back: bottom-up rows, (H, W, 4) uint8 RGBA
-        (Pipeline.image_rgba).  The viewer's form: it goes to the window texture as it is."""
+        """The same frame as a window holds it: top-down rows, (H, W, 4) uint8 BGRA
+        (Pipeline.image_bgra).  The viewer's form: it goes to the window texture as it is."""
         self._queue_frame(scene, program, cull_back, draws)
-        return self.pipeline.image_rgba()
+        return self.pipeline.image_bgra()
 
     def _queue_frame(self, scene, program, cull_back, draws):
         width, height = scene.size

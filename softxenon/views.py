@@ -270,13 +270,13 @@ class ViewerViews:
         self._since = self._since or now
         return f"compiling the {wanted} view... {now - self._since:.0f} s"
 
-    def frame_rgba(self, scene, program) -> np.ndarray:
-        """A frame of the shown view, as the window takes it (bottom-up RGBA rows)."""
-        from softxenon.viewer.window import gl_rows
+    def frame_bgra(self, scene, program) -> np.ndarray:
+        """A frame of the shown view, as the window takes it (top-down BGRA rows)."""
+        from softxenon.viewer.window import window_pixels
 
         if self.shown == "shaded":
-            return self.renderer.render_rgba(scene, program=program, draws=self.draws)
-        return gl_rows(render_view(scene, self.shown, self.renderer, program, draws=self.draws).image)
+            return self.renderer.render_bgra(scene, program=program, draws=self.draws)
+        return window_pixels(render_view(scene, self.shown, self.renderer, program, draws=self.draws).image)
 
     def frame_rgb(self, scene, program) -> np.ndarray:
         """The same frame top-down, (H, W, 3) RGB as a PNG holds it (softxenon serve's form)."""

@@ -108,7 +108,7 @@ def compile_program(program, filter: str, draw: bool = False) -> None:
     vertices = np.array([[-1, -1, 0, 0, 0, 0, 0, 1], [1, -1, 0, 1, 0, 0, 0, 1], [0, 1, 0, 0.5, 1, 0, 0, 1]],
                         dtype=np.float32)
     indices = np.arange(3, dtype=np.uint32)
-    for read_back in (pipeline.image, pipeline.image_rgba):  # softxenon render's, the viewer's
+    for read_back in (pipeline.image, pipeline.image_bgra):  # softxenon render's, the viewer's
         pipeline.clear()
         pipeline.queue(program, vertices, indices, uniforms, texture)
         read_back()

@@ -498,9 +498,9 @@ def test_overlay_blend_by_hand():
 def test_overlay_readout_and_help():
     import numpy as np
     from softxenon.viewer import overlay
-    from softxenon.viewer.window import gl_rows, top_down
+    from softxenon.viewer.window import window_pixels, rgb_view
 
-    frame = gl_rows(np.full((240, 320, 3), 77, np.uint8))  # as the window takes frames
+    frame = window_pixels(np.full((240, 320, 3), 77, np.uint8))  # as the window takes frames
     s = fresh(shading="gouraud")
     text = overlay.readout_text(s, 12.5)
     assert "12.5 fps" in text and "Gouraud" in text and "ambient" in text and "shininess" in text
@@ -509,12 +509,12 @@ def test_overlay_readout_and_help():
     assert "Phong [F]" in waiting[0] and waiting[1] == "compiling Gouraud... 3 s"
     out = overlay.overlaid(frame, text, s.help_visible)
     assert out is not frame and (frame[..., :3] == 77).all()  # the CPU frame is untouched
-    changed = (top_down(out) != top_down(frame)).any(axis=2)
+    changed = (rgb_view(out) != rgb_view(frame)).any(axis=2)
     # the readout sits bottom-left, clear of the bundled scene's light marker (top-left)
     assert changed[-20:, :40].any() and not changed[:20, :].any() and not changed[-20:, -40:].any()
     s.help_visible = True
     with_help = overlay.overlaid(frame, text, s.help_visible)
-    assert (top_down(with_help) != top_down(out))[:20, :40].any()  # the help screen, top-left
+    assert (rgb_view(with_help) != rgb_view(out))[:20, :40].any()  # the help screen, top-left
     assert overlay.overlaid(frame, None, fresh().help_visible) is frame
     for keys, _ in c.HELP:
         assert keys in overlay.help_text()

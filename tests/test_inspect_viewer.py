@@ -9,7 +9,7 @@ import pytest
 
 from softxenon.viewer import controls as c
 from softxenon.viewer import overlay
-from softxenon.viewer.window import gl_rows, top_down
+from softxenon.viewer.window import window_pixels, rgb_view
 
 
 def test_a_click_shows_a_pixel_another_moves_it_the_same_hides_it():
@@ -51,9 +51,9 @@ def test_the_state_round_trips_with_the_pixel():
 
 
 def test_the_history_is_drawn_beside_the_pixel_which_is_marked():
-    frame = gl_rows(np.full((120, 200, 3), 40, np.uint8))
+    frame = window_pixels(np.full((120, 200, 3), 40, np.uint8))
     text = "pixel 50,30: 1 fragment\nuv\t0.500 0.500"
-    shown = top_down(overlay.overlaid(frame, None, False, (50, 30, text)))
+    shown = rgb_view(overlay.overlaid(frame, None, False, (50, 30, text)))
     patch = overlay.text_patch(text)
     ph, pw = patch.shape[:2]
     # the pixel itself untouched, rings at 2 and 3 pixels round it
@@ -67,7 +67,7 @@ def test_the_history_is_drawn_beside_the_pixel_which_is_marked():
     # near the bottom-right corner it goes above and left of the pixel instead
     assert overlay.beside(patch.shape, 195, 115, (120, 200)) == (195 - overlay.GAP - pw, 115 - overlay.GAP - ph)
     # a ring at the edge is cropped
-    top_down(overlay.overlaid(frame, None, False, (0, 119, text)))
+    rgb_view(overlay.overlaid(frame, None, False, (0, 119, text)))
 
 
 def test_the_overlay_text_of_a_history(tmp_path):
@@ -107,7 +107,7 @@ def test_a_click_in_the_window_shows_that_pixels_history(tmp_path):
         c.apply_to_scene(state, scene, draws)
         h = pixel_history(scene, x, y, renderer=renderer, draws=draws, reference=False)
         assert h.winner is not None and h.winner.colour == tuple(d["frame"][y, x])
-        return top_down(overlay.overlaid(gl_rows(d["frame"]), None, False, (x, y, overlay_text(h))))
+        return rgb_view(overlay.overlaid(window_pixels(d["frame"]), None, False, (x, y, overlay_text(h))))
 
     proc, display = _start_xvfb()
     v = Viewer(display, tmp_path, "--size", "400x300", "--no-overlay")

@@ -71,19 +71,19 @@ def test_render_is_the_same_whatever_the_thread_count(xenon, shared_geometry, mo
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-def test_render_rgba_is_the_image_in_gl_rows(xenon, threads):
-    """The viewer's form of a frame: glReadPixels(GL_RGBA) order, bottom row first, alpha
-    255; the same pixels as render(), whether read back by the threads' bands at resolve
-    or (nothing queued) from the framebuffer."""
+def test_render_bgra_is_the_image_in_window_order(xenon, threads):
+    """The viewer's form of a frame: an X11 window's pixels, top row first, bytes b, g, r
+    and alpha 255; the same pixels as render(), whether read back by the threads' bands
+    at resolve or (nothing queued) from the framebuffer."""
     from softxenon.raster.pipeline import Pipeline
     r = Renderer()
     r.pipeline = Pipeline(200, 150, threads=threads)
     image = r.render(xenon)
-    rgba = r.render_rgba(xenon)
-    assert rgba.shape == (150, 200, 4) and rgba.dtype == np.uint8
-    assert np.array_equal(rgba[::-1, :, :3], image) and (rgba[..., 3] == 255).all()
-    assert np.array_equal(r.pipeline.image_rgba(), rgba)  # nothing queued: read from the framebuffer
-    assert rgba[0, 0, :3].tolist() == image[-1, 0].tolist()  # row 0 is the picture's bottom
+    bgra = r.render_bgra(xenon)
+    assert bgra.shape == (150, 200, 4) and bgra.dtype == np.uint8
+    assert np.array_equal(bgra[..., 2::-1], image) and (bgra[..., 3] == 255).all()
+    assert np.array_equal(r.pipeline.image_bgra(), bgra)  # nothing queued: read from the framebuffer
+    assert bgra[0, 0, :3].tolist() == image[0, 0, ::-1].tolist()  # row 0 is the picture's top, b first
 
 
 def test_second_run_loads_compiled_kernels_from_disk(tmp_path):

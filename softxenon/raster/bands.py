@@ -4,7 +4,7 @@ The rows are cut into BANDS bands; thread k of n takes bands k, k + n, k + 2n, .
 (interleaved, so a thread's share of a picture is spread over all of it).  Every band
 keeps its triangles in submission order (``bin_triangles``), so the image never depends
 on the number of threads.  Each thread clears its own bands, rasterizes into them and
-reads them back (``clear_bands``, ``bands_to_image``, ``bands_to_rgba``): no two threads
+reads them back (``clear_bands``, ``bands_to_image``, ``bands_to_bgra``): no two threads
 ever write the same pixel.
 
 in   the set-up triangles (setup.Triangles: their bounding boxes)
@@ -105,21 +105,16 @@ def bands_to_image(rgba, image, share):
 
 
 @njit(cache=True, nogil=True)
-def bands_to_rgba(rgba, out, share):
-    """The read-back of a thread's share of the bands as the framebuffer stores them:
-    bottom-up RGBA8 words, the bytes glReadPixels(GL_RGBA, GL_UNSIGNED_BYTE) returns (a
-    copy; the viewer uploads it to its window texture as it is)."""
+def bands_to_bgra(rgba, out, share):
+    """The read-back of a thread's share of the bands as a window holds pixels: top-down
+    rows of BGRA8 words (convert_to_bgra), which the viewer's window texture takes as
+    they are (softxenon/viewer/window.py)."""
     first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for band in range(first_band, n_bands, band_step):
         y0, y1 = band_rows_of(band, band_rows, height)
-        # a loop, not out[y0:y1] = rgba[y0:y1]: numba's slice assignment brings its
-        # shape-mismatch error message, string formatting that takes seconds to compile
-        for y in range(y0, y1):
-            src, dst = rgba[y], out[y]
-            for x in range(src.shape[0]):
-                dst[x] = src[x]
+        convert_to_bgra(rgba[y0:y1], out[height - y1:height - y0])
 
 
 # noalias (the arrays never overlap) and no branches: both loops run 8 values at a time
@@ -146,3 +141,16 @@ def convert_to_image(rgba, out):
             dst[3 * x] = np.uint8(p & np.uint32(255))
             dst[3 * x + 1] = np.uint8((p >> np.uint32(8)) & np.uint32(255))
             dst[3 * x + 2] = np.uint8((p >> np.uint32(16)) & np.uint32(255))
+
+
+@njit_noalias(cache=True, nogil=True)
+def convert_to_bgra(rgba, out):
+    """Bottom-up RGBA8 words -> top-down BGRA8 words (red and blue swapped), the byte
+    order of an X11 window's pixels."""
+    h = rgba.shape[0]
+    for y in range(h):
+        src, dst = rgba[h - 1 - y], out[y]
+        for x in range(src.shape[0]):
+            p = src[x]
+            dst[x] = (p & np.uint32(0xFF00FF00)) | ((p & np.uint32(0xFF)) << np.uint32(16)) | \
+                ((p >> np.uint32(16)) & np.uint32(0xFF))

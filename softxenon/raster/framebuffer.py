@@ -9,14 +9,15 @@ stores one word per pixel, not three floats.
 
 Rows are stored bottom-up, as OpenGL's window coordinates run (y up): row 0 is the
 bottom of the picture.  :meth:`Framebuffer.to_image` is the one place that flips to the
-top-down H x W x 3 uint8 image everything else uses.
+top-down H x W x 3 uint8 image everything else uses (and :meth:`Framebuffer.to_bgra` to
+the viewer's window pixels).
 """
 
 from typing import NamedTuple
 
 import numpy as np
 
-from softxenon.raster.bands import bands_to_image, clear_bands
+from softxenon.raster.bands import bands_to_bgra, bands_to_image, clear_bands
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.jit import shader_function
 from softxenon.raster.texture import unpack_texels
@@ -77,6 +78,11 @@ class Framebuffer:
         """The colour buffer as a top-down (H, W, 3) uint8 image."""
         out = np.empty((self.height, self.width, 3), dtype=np.uint8) if out is None else out
         (in_bands or _all_bands)(lambda share: bands_to_image(self.rgba, out, share))
+        return out
+
+    def to_bgra(self, out: np.ndarray, in_bands=None) -> np.ndarray:
+        """The colour buffer as a window holds it: top-down rows of BGRA8 words, (H, W) uint32."""
+        (in_bands or _all_bands)(lambda share: bands_to_bgra(self.rgba, out, share))
         return out
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from softxenon.raster import frame
 from softxenon.raster import program as programs
-from softxenon.raster.bands import BANDS, Bins, bands_to_image, bands_to_rgba, bin_triangles
+from softxenon.raster.bands import BANDS, Bins, bands_to_bgra, bands_to_image, bin_triangles
 from softxenon.raster.clip import clip_triangles
 from softxenon.raster.framebuffer import Framebuffer, rgba8
 from softxenon.raster.setup import CULL_NONE, Triangles, setup_triangles, triangle_buffers
@@ -150,17 +150,18 @@ class Pipeline:
             self.framebuffer.to_image(out, self.workers.in_bands)
         return out
 
-    def image_rgba(self) -> np.ndarray:
-        """The frame as OpenGL reads it back: bottom-up rows of RGBA8, an (H, W, 4) uint8
-        array (glReadPixels with GL_RGBA, GL_UNSIGNED_BYTE), copied in the threads' bands
-        like :meth:`image`.  No conversion: what a GL texture upload takes as it is."""
+    def image_bgra(self) -> np.ndarray:
+        """The frame as a window holds its pixels: top-down rows of BGRA8, an (H, W, 4)
+        uint8 array (bytes b, g, r, a), read back in the threads' bands like :meth:`image`.
+        The viewer's form: with these bytes its window texture is a copy of the frame, and
+        the blit onto the window is one too (softxenon/viewer/window.py)."""
         fb = self._fb
         out = np.empty((fb.height, fb.width), dtype=np.uint32)
         if self._queue:
-            self._resolve(out, bands_to_rgba)
+            self._resolve(out, bands_to_bgra)
         else:
-            np.copyto(out, self.framebuffer.rgba)
-        return out.view(np.uint8).reshape(fb.height, fb.width, 4)  # little-endian: r, g, b, a
+            self.framebuffer.to_bgra(out, self.workers.in_bands)
+        return out.view(np.uint8).reshape(fb.height, fb.width, 4)  # little-endian: b, g, r, a
 
     def compile(self, program, uniforms, texture):
         """Compile a shader program's kernels for textures with ``texture``'s filter, or load

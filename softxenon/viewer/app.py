@@ -2,8 +2,8 @@
 
 The loop: poll events -> :func:`controls.update` with the frame time -> if anything a
 frame depends on changed, :func:`controls.apply_to_scene` and one CPU render (one
-Renderer and one prepared draw list for the whole session; the frame in OpenGL's
-bottom-up RGBA rows; after V, a buffer view of it: softxenon/views.py) -> the window's
+Renderer and one prepared draw list for the whole session; the frame in the window's
+top-down BGRA rows; after V, a buffer view of it: softxenon/views.py) -> the window's
 display thread, which draws the readout overlay on a copy and shows it while this thread
 goes on to the next frame.  When nothing changes,
 nothing is re-rendered (``--continuous`` renders every frame anyway, e.g. to measure the
@@ -41,7 +41,7 @@ import numpy as np
 from softxenon.commands import save_png
 from softxenon.viewer import controls, overlay
 from softxenon.viewer.inspection import Inspector
-from softxenon.viewer.window import gl_rows, top_down  # numpy only: GLFW loads when a Window opens
+from softxenon.viewer.window import window_pixels, rgb_view  # numpy only: GLFW loads when a Window opens
 
 STATE_FILE_ENV = "SOFTXENON_VIEWER_STATE_FILE"
 
@@ -160,8 +160,8 @@ def _sha(image) -> str:
 
 
 def _rgb(frame) -> np.ndarray:
-    """A frame (bottom-up RGBA rows) as the top-down RGB image a PNG holds."""
-    return np.ascontiguousarray(top_down(frame))
+    """A frame (top-down BGRA rows) as the RGB image a PNG holds."""
+    return np.ascontiguousarray(rgb_view(frame))
 
 
 def _dump(path: Path, state, frame, shown, window, number, fps, scene, shading, compiling, extra=None):
@@ -204,7 +204,7 @@ def _splash(width, height, text):
 @lru_cache(maxsize=1)
 def _dark(height, width):
     """The frame shown until the first program is ready: black, at the window's size."""
-    return gl_rows(np.zeros((max(height, 1), max(width, 1), 3), np.uint8))
+    return window_pixels(np.zeros((max(height, 1), max(width, 1), 3), np.uint8))
 
 
 def run(args) -> int:
@@ -269,7 +269,7 @@ def _load(args, renderer, window, events, hook):
             text = load.text()
             picture = (text, window.framebuffer_size())
             if picture != shown:
-                frame = gl_rows(_splash(*picture[1], text))
+                frame = window_pixels(_splash(*picture[1], text))
                 pixels = window.show(frame, readback=hook is not None)
                 if hook is not None:
                     _dump(hook, None, frame, frame, pixels, 0, None, None, None, None, {"loading": text})
@@ -325,8 +325,8 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
         if program is not None and (frame is None or key != last_key or args.continuous):
             start = time.perf_counter()
             controls.apply_to_scene(state, scene, draws)
-            # bottom-up RGBA: uploaded as it is
-            frame = views.frame_rgba(scene, program)
+            # top-down BGRA: uploaded as it is
+            frame = views.frame_bgra(scene, program)
             end = time.perf_counter()
             # continuous rendering: frame-to-frame time; otherwise the time this frame took
             rate.add(end - last_render_end if last_render_end is not None and args.continuous else end - start)
@@ -341,7 +341,7 @@ def _frames(args, scene, state, window, hook, renderer, draws, shader=None) -> i
         notes = "\n".join(n for n in (compiling, shader and shader.note()) if n) or None
         shown_name = program.name if program is not None else drawn
         readout = None if args.no_overlay else overlay.readout_text(state, fps, shown_name, notes, views.shown)
-        inspection = inspector.overlay(state, scene, renderer, draws, None if frame is None else top_down(frame),
+        inspection = inspector.overlay(state, scene, renderer, draws, None if frame is None else rgb_view(frame),
                                        last_key, program, shaded=views.shown == "shaded")
         text = (readout, state.help_visible, inspection)
         dumped = (state.to_dict(), drawn, compiling) if hook is not None else None  # the hook also reports key-ups

@@ -12,7 +12,7 @@ import numpy as np
 
 from softxenon.raster.jit import njit
 from softxenon.viewer import controls
-from softxenon.viewer.window import top_down  # numpy only: no GLFW
+from softxenon.viewer.window import rgb_view  # numpy only: no GLFW
 
 PAD = 4
 LINE = 13  # pixels per line
@@ -112,7 +112,7 @@ def help_text() -> str:
 
 
 def overlaid(frame: np.ndarray, readout: str | None, help_visible: bool, inspection=None) -> np.ndarray:
-    """A window frame (bottom-up RGBA rows) with the readout in the bottom-left corner (the
+    """A window frame (top-down BGRA rows) with the readout in the bottom-left corner (the
     bundled scene's light marker sits top-left), when it is on, the help screen in the
     top-left, and ``inspection`` = (x, y, text), a pixel's history, beside that pixel:
     drawn on a copy (P saves the frame without), or ``frame`` itself when there is
@@ -120,13 +120,13 @@ def overlaid(frame: np.ndarray, readout: str | None, help_visible: bool, inspect
     if readout is None and not help_visible and inspection is None:
         return frame
     shown = frame.copy()
-    draw_texts(top_down(shown), readout, help_visible, inspection)
+    draw_texts(rgb_view(shown), readout, help_visible, inspection)
     return shown
 
 
 def draw_texts(image: np.ndarray, readout: str | None, help_visible: bool, inspection=None) -> None:
     """The texts drawn in place: ``image`` is any top-down (H, W, 3) view,
-    e.g. ``rgba[::-1, :, :3]`` of a frame in OpenGL's bottom-up RGBA rows (the viewer's
+    e.g. ``frame[..., 2::-1]`` (rgb_view) of a frame in the window's BGRA rows (the viewer's
     display thread draws them so; it must not read the state, which the main thread goes
     on changing)."""
     if readout is not None:

@@ -1,11 +1,13 @@
 """The GLFW window: turns GLFW events into the plain key names of
 :mod:`softxenon.viewer.controls`, and shows the CPU pipeline's frames.
 
-OpenGL only displays here.  Each frame comes in OpenGL's own layout, bottom-up rows of
-RGBA8 (an (H, W, 4) uint8 array, what ``Renderer.render_rgba`` returns; :func:`gl_rows`
-converts a top-down RGB image), so the texture upload (glTexSubImage2D) is a plain copy
-and the blit onto the window (glBlitFramebuffer) needs no flip: 1:1, nearest filtering,
-no sRGB conversion, so the window's pixels equal the CPU image exactly.
+OpenGL only displays here.  Each frame comes as an X11 window holds its pixels, top-down
+rows of BGRA8 (an (H, W, 4) uint8 array, what ``Renderer.render_bgra`` returns;
+:func:`window_pixels` converts an RGB image).  With those bytes the texture upload
+(glTexSubImage2D) is a plain copy, and so is the blit onto the window (glBlitFramebuffer,
+1:1, nearest, no sRGB conversion, rows flipped as the window stores them top row first):
+Mesa's llvmpipe then copies memory instead of drawing a textured quad.  The window's
+pixels equal the CPU image exactly.
 Any context that has glBlitFramebuffer (OpenGL 3.0) will do: a 3.3 core one is asked for
 first, then whatever the driver gives (Mesa's llvmpipe gives both, with no GPU).
 """
@@ -23,17 +25,17 @@ from softxenon.errors import SoftxenonError
 HINT = "to view it in a web browser instead, use `softxenon serve`; to render without a window, `softxenon render -o image.png`"
 
 
-def gl_rows(image: np.ndarray) -> np.ndarray:
-    """A top-down (H, W, 3) uint8 image as the window takes frames: bottom-up RGBA rows."""
+def window_pixels(image: np.ndarray) -> np.ndarray:
+    """A top-down (H, W, 3) RGB image as the window takes frames: top-down BGRA rows."""
     h, w = image.shape[:2]
     out = np.full((h, w, 4), 255, dtype=np.uint8)
-    out[..., :3] = image[::-1]
+    out[..., :3] = image[..., ::-1]
     return out
 
 
-def top_down(frame: np.ndarray) -> np.ndarray:
-    """The inverse of gl_rows: a frame's top-down (H, W, 3) RGB view (not a copy)."""
-    return frame[::-1, :, :3]
+def rgb_view(frame: np.ndarray) -> np.ndarray:
+    """The inverse of window_pixels: a frame's (H, W, 3) RGB view (not a copy)."""
+    return frame[..., 2::-1]
 
 
 class WindowError(SoftxenonError):
@@ -68,7 +70,7 @@ def _key_names(glfw) -> dict:
 
 
 class Window:
-    """A resizable window with an OpenGL context that shows frames (bottom-up RGBA rows).
+    """A resizable window with an OpenGL context that shows frames (top-down BGRA rows).
 
     The context lives on a display thread of its own (:class:`_DisplayThread`): upload,
     blit and swap wait on llvmpipe and the X server, and :meth:`present` lets the next
@@ -171,13 +173,14 @@ class Window:
 
     # these two run on the display thread, the context's thread
     def _upload(self, frame: np.ndarray) -> None:
-        """Put a frame (bottom-up RGBA rows, (H, W, 4) uint8) into the texture as it is."""
+        """Put a frame (top-down BGRA rows, (H, W, 4) uint8) into the texture as it is: the
+        unsized GL_RGBA with BGRA bytes gives a BGRA8 texture, the window's own format."""
         GL = self.GL
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
         h, w = frame.shape[:2]
         GL.glBindTexture(GL.GL_TEXTURE_2D, self.texture)
         if self.tex_size != (w, h):
-            GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, w, h, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, None)
+            GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA, w, h, 0, GL.GL_BGRA, GL.GL_UNSIGNED_BYTE, None)
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self.fbo)
             GL.glFramebufferTexture2D(GL.GL_READ_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D,
                                       self.texture, 0)
@@ -185,7 +188,7 @@ class Window:
             if status != GL.GL_FRAMEBUFFER_COMPLETE:
                 raise SoftxenonError(f"viewer: the frame texture is unusable (framebuffer status {status:#x})")
             self.tex_size = (w, h)
-        GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, frame)
+        GL.glTexSubImage2D(GL.GL_TEXTURE_2D, 0, 0, 0, w, h, GL.GL_BGRA, GL.GL_UNSIGNED_BYTE, frame)
         self.frame = (w, h)
 
     def _redraw(self, readback: bool = False):
@@ -205,8 +208,9 @@ class Window:
             GL.glClear(GL.GL_COLOR_BUFFER_BIT)
         if self.frame is not None:
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self.fbo)
-            # both bottom-up: the frame's bottom row lands h rows below the window's top
-            GL.glBlitFramebuffer(0, 0, w, h, 0, fh - h, w, fh, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+            # the texture's row 0 is the frame's top row: flipped onto the window's top row,
+            # which is also the first row the window stores, so nothing moves but memory
+            GL.glBlitFramebuffer(0, 0, w, h, 0, fh, w, fh - h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
         pixels = None
         if readback:
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
