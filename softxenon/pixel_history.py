@@ -39,7 +39,7 @@ from softxenon.raster.frame import Workers
 from softxenon.raster.framebuffer import Planes
 from softxenon.raster.jit import njit
 from softxenon.raster.pipeline import Buffers, Draw, DrawStats, clip_stage, setup_stage, vertex_stage
-from softxenon.raster.rasterize import row_span
+from softxenon.raster.rasterize import row_span, span_reciprocals
 from softxenon.raster.setup import CULL_BACK, CULL_NONE
 from softxenon.raster.texture import level_of_detail, texture
 from softxenon.shaders import BUILTIN, GOURAUD, PHONG, UNLIT, make_uniforms
@@ -314,7 +314,9 @@ def fragment_at(tris, t, px, py):
     if not all(ek + bk >= 0 for ek, bk in zip(e, bias)):
         return None
     start = edges(bx0, py)  # the row as the raster loop walks it: from the box's left
-    lo, hi = row_span(*(s + bk for s, bk in zip(start, bias)), *(ak * SUBPIXEL for ak in a), bx1 - bx0 + 1)
+    steps = tuple(ak * SUBPIXEL for ak in a)
+    lo, hi = row_span(*(s + bk for s, bk in zip(start, bias)), *steps, span_reciprocals(*map(float, steps)),
+                      bx1 - bx0 + 1)
     if not lo <= px - bx0 < hi:
         return None
     inv_area = 1.0 / sum(e)

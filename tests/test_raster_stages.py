@@ -345,8 +345,9 @@ def test_the_fill_rule_takes_left_and_bottom_edges_of_a_ccw_triangle():
 def test_row_span_keeps_every_pixel_inside_all_three_edges(es, steps, n):
     """The trimmed row must hold every column where all three edge functions are >= 0
     (the loop still tests each pixel, so a wider span is only slower, a narrower one a hole)."""
-    from softxenon.raster.rasterize import row_span
-    lo, hi = row_span(es[0], es[1], es[2], steps[0], steps[1], steps[2], n)
+    from softxenon.raster.rasterize import row_span, span_reciprocals
+    invs = span_reciprocals(float(steps[0]), float(steps[1]), float(steps[2]))
+    lo, hi = row_span(es[0], es[1], es[2], steps[0], steps[1], steps[2], invs, n)
     assert 0 <= lo <= hi <= n
     dx = np.arange(n, dtype=np.int64)
     inside = np.all([e + s * dx >= 0 for e, s in zip(es, steps)], axis=0)
@@ -354,12 +355,14 @@ def test_row_span_keeps_every_pixel_inside_all_three_edges(es, steps, n):
 
 
 def test_row_span_trims_a_wide_row_to_the_triangle():
-    from softxenon.raster.rasterize import SPAN_MIN, row_span
+    from softxenon.raster.rasterize import SPAN_MIN, row_span, span_reciprocals
     n = max(SPAN_MIN, 100)
+    invs = span_reciprocals(1.0, -1.0, 0.0)
+    assert invs == (1.0, -1.0, 0.0)
     # inside for 10 <= dx <= 20: e0 = dx - 10 >= 0, e1 = 20 - dx >= 0, e2 always
-    lo, hi = row_span(-10, 20, 5, 1, -1, 0, n)
+    lo, hi = row_span(-10, 20, 5, 1, -1, 0, invs, n)
     assert lo <= 10 and hi >= 21 and hi - lo <= 11 + 4  # one column of slack each side, per edge
-    assert row_span(-10, 20, -1, 1, -1, 0, n)[0] == row_span(-10, 20, -1, 1, -1, 0, n)[1]  # e2 < 0: empty
+    assert row_span(-10, 20, -1, 1, -1, 0, invs, n)[0] == row_span(-10, 20, -1, 1, -1, 0, invs, n)[1]  # e2 < 0: empty
 
 
 def test_clear_keeps_gl_order_though_it_is_done_at_resolve():

@@ -95,28 +95,38 @@ def edge_functions(win_xy, vid, t, px, py):
 
 
 @shader_function
-def edge_span(e, step, lo, hi):
+def span_reciprocals(step0, step1, step2):
+    """1 / step_k for each edge's step (0 for a step of 0, which edge_span does not divide
+    by): worked out once per triangle, so that a row's span costs multiplications."""
+    return (1.0 / step0 if step0 != 0 else 0.0, 1.0 / step1 if step1 != 0 else 0.0,
+            1.0 / step2 if step2 != 0 else 0.0)
+
+
+@shader_function
+def edge_span(e, step, inv, lo, hi):
     """Narrow [lo, hi) to the columns dx where the edge function e + step * dx can be
-    >= 0 (one column of slack each side, so float rounding never cuts a pixel off)."""
+    >= 0, ``inv`` being 1 / step (one column of slack each side, so float rounding never
+    cuts a pixel off)."""
     if step > 0:
-        lo = max(lo, int(max(np.floor(-e / step), -1.0)) - 1)
+        lo = max(lo, int(max(np.floor(-e * inv), -1.0)) - 1)
     elif step < 0:
-        hi = min(hi, int(min(np.floor(e / -step), float(hi))) + 2)
+        hi = min(hi, int(min(np.floor(-e * inv), float(hi))) + 2)
     elif e < 0:
         hi = lo  # parallel to the row and outside: nothing
     return lo, hi
 
 
 @shader_function
-def row_span(e0, e1, e2, step0, step1, step2, n):
+def row_span(e0, e1, e2, step0, step1, step2, invs, n):
     """The part [lo, hi) of a row of n pixels where all three edge functions (stepping
-    by step_k per pixel) can be >= 0: long rows of big triangles skip the pixels outside.
-    Short rows are taken whole (the divisions would cost more than they save)."""
+    by step_k per pixel; ``invs`` their span_reciprocals) can be >= 0: long rows of big
+    triangles skip the pixels outside.  Short rows are taken whole (the work would cost
+    more than it saves)."""
     if n < SPAN_MIN:
         return 0, n
-    lo, hi = edge_span(e0, step0, np.int64(0), n)  # not a literal 0: edge_span compiled once
-    lo, hi = edge_span(e1, step1, lo, hi)
-    lo, hi = edge_span(e2, step2, lo, hi)
+    lo, hi = edge_span(e0, step0, invs[0], np.int64(0), n)  # not a literal 0: edge_span compiled once
+    lo, hi = edge_span(e1, step1, invs[1], lo, hi)
+    lo, hi = edge_span(e2, step2, invs[2], lo, hi)
     hi = min(max(hi, 0), n)
     return min(max(lo, 0), hi), hi  # 0 <= lo <= hi <= n, empty when outside
 
@@ -157,8 +167,9 @@ def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
             # z = l0 z0 + l1 z1 + l2 z2 is linear in x: along a row it is zr + zs * dx
             c0, c1 = (z0 - z2) * inv_area, (z1 - z2) * inv_area
             zs = fs0 * c0 + fs1 * c1
+            invs = span_reciprocals(fs0, fs1, fs2)
             for py in range(py0, py1 + 1):
-                lo, hi = row_span(row0, row1, row2, step0, step1, step2, px1 - px0 + 1)
+                lo, hi = row_span(row0, row1, row2, step0, step1, step2, invs, px1 - px0 + 1)
                 drow = depth[py, px0 + lo:px0 + hi]  # views from the span's start: indexed
                 irow = ids[py, px0 + lo:px0 + hi]    # from 0, no negative-index case to check
                 f0 = float(row0) + fs0 * lo
@@ -219,8 +230,10 @@ def queue_rows(tris, t, py, py1, tag, ids, q, queued):
     row1 += top_left_bias(b1, -a1)
     row2 += top_left_bias(b2, -a2)
     room = q.at_x.shape[0]
+    step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
+    invs = span_reciprocals(float(step0), float(step1), float(step2))
     while py <= py1 and queued + n <= room:
-        lo, hi = row_span(row0, row1, row2, a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL, n) if wide else (0, n)
+        lo, hi = row_span(row0, row1, row2, step0, step1, step2, invs, n) if wide else (0, n)
         row0 += b0 * SUBPIXEL
         row1 += b1 * SUBPIXEL
         row2 += b2 * SUBPIXEL
