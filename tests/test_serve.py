@@ -22,7 +22,7 @@ from conftest import REPO
 from softxenon.serve.command import url
 from softxenon.serve.server import COOKIE, is_loopback, make_app
 from softxenon.serve.stream import encode, encode_frame, unpack
-from softxenon.viewer.window import gl_rows
+from softxenon.viewer.window import window_pixels
 
 TOKEN = "0123456789abcdef"
 
@@ -113,12 +113,12 @@ def test_jpeg_frames_are_the_render_within_jpegs_error():
 
 
 @pytest.mark.parametrize("lossless", [False, True])
-def test_a_frame_encodes_in_place_as_its_top_down_rgb_does(lossless):
-    # the window's form (bottom-up RGBA) read in place: the same file, byte for byte, as
-    # the top-down RGB image; rows and columns all differ, and the alpha is not 255
+def test_a_frame_encodes_as_its_rgb_image_does(lossless):
+    # the window's form (top-down BGRA) read as it is: the same file, byte for byte, as
+    # the RGB image; rows and columns all differ, and the alpha is not 255
     rng = np.random.default_rng(21)
     image = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
-    frame = gl_rows(image)
+    frame = window_pixels(image)
     frame[..., 3] = rng.integers(0, 256, frame.shape[:2])
     assert encode_frame(frame, lossless) == encode(image, lossless)
 

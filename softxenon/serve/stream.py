@@ -34,7 +34,7 @@ from softxenon.serve.session import Frame, Session
 from softxenon.viewer import controls, overlay
 from softxenon.viewer.app import FrameRate, ShadingWait
 from softxenon.viewer.inspection import Inspector
-from softxenon.viewer.window import top_down
+from softxenon.viewer.window import rgb_view
 
 IDLE_WAIT = 0.25  # seconds between turns with nothing to do (the readout's refresh)
 HELD_WAIT = 0.02  # ... while a key is held that changes nothing (R alone)
@@ -53,15 +53,14 @@ def encode(image, lossless: bool = False, quality: int = 90) -> bytes:
 
 
 def encode_frame(frame, lossless: bool = False, quality: int = 90) -> bytes:
-    """A frame as the window takes it (bottom-up RGBA rows, C-contiguous) as :func:`encode`
-    writes its top-down RGB: the JPEG encoder reads the frame's rows in place, bottom row
-    last, and skips the alpha byte (no copy, no conversion first)."""
+    """A frame as the window takes it (top-down BGRA rows, C-contiguous) as :func:`encode`
+    writes its RGB: Pillow unpacks the BGRX pixels as it reads them (no copy first)."""
     if lossless:
-        return encode(top_down(frame), True)
+        return encode(rgb_view(frame), True)
     from PIL import Image
 
     h, w = frame.shape[:2]
-    image = Image.frombuffer("RGBX", (w, h), frame, "raw", "RGBX", 0, -1)  # -1: rows bottom-up
+    image = Image.frombuffer("RGB", (w, h), frame, "raw", "BGRX", 0, 1)
     buffer = io.BytesIO()
     image.save(buffer, format="JPEG", quality=quality)
     return buffer.getvalue()
@@ -183,7 +182,7 @@ class Stream:
         """One frame of the shown view rendered and encoded (in a worker thread); the
         render's seconds."""
         start = time.perf_counter()
-        frame = views.frame_rgba(self.scene, program)
+        frame = views.frame_bgra(self.scene, program)
         rendered = time.perf_counter()
         data = encode_frame(frame, self.lossless, self.quality)
         self.frames += 1
@@ -192,7 +191,7 @@ class Stream:
             self.encode_time += time.perf_counter() - rendered
         h, w = frame.shape[:2]
         header = {"type": "frame", "frame": self.frames, "format": self.format, "width": w, "height": h}
-        self.image, self.latest = top_down(frame), Frame(self.frames, message(header, data))
+        self.image, self.latest = rgb_view(frame), Frame(self.frames, message(header, data))
         return rendered - start
 
     async def _inspect(self, inspector, state, frame_key, program, shaded) -> None:
