@@ -1,21 +1,20 @@
-"""The loader's vertices: one row per triangle corner, deduplicated as it is made, compiled.
+"""The loader's vertices: one row per triangle corner, deduplicated, compiled.
 
 A row is ``x y z u v nx ny nz`` as float32 (plus ``r g b`` when the file has vertex
 colours, so that colours take part in deduplication).  The normal is the corner's ``vn``
 made unit length; without a ``vn``, the smooth normal of its position; and where either
-is zero, the unit normal of its face.  The rows go straight into the indexer's hash table
-(softxenon/indexer.py) instead of into a soup array first: the result is the same as
-``index_vertices(soup)`` without the soup's memory.  Corners with the same (v, vt, vn)
-and their own normal have the same row, so the last vertex made for each position is
-remembered: most corners reuse it without a hash look-up (which, unlike it, touches
-memory at random).
+is zero, the unit normal of its face.  Corners with the same (v, vt, vn) and their own
+normal have the same row, so the last row made for each position is remembered: most
+corners reuse it, and the others append a row.  The indexer (softxenon/indexer.py) then
+keeps each distinct row once and the corners' numbers are renumbered: the result is
+``index_vertices(soup)``'s without the soup's memory.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from softxenon.indexer import find_or_add, grown, has_room, new_table
+from softxenon.indexer import deduplicate, renumber
 from softxenon.normals import newell_normal, unit
 from softxenon.raster.jit import float32_bits, njit
 
@@ -27,32 +26,38 @@ def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, 
     ``smooth`` the unnormalised smooth normal of each position (it may be (0, 3) when
     every corner has a vn).  The arrays are made here, by numpy (huge pages)."""
     corners = 3 * len(triangles)
-    # rarely more vertices than positions; if there are, the table grows
-    keys, slots = new_table(min(corners, positions.shape[0] + 16), 11 if len(colors) else 8)
+    # rarely more rows than positions; if there are, the array grows
+    rows = np.empty((max(min(corners, positions.shape[0] + 16), 1), 11 if len(colors) else 8),
+                    np.int32)
     indices = np.empty(corners, np.uint32)
-    recent = np.full((positions.shape[0], 3), -1, np.int32)  # per position: vt, vn, vertex
+    recent = np.full((positions.shape[0], 3), -1, np.int32)  # per position: vt, vn, row
     k = n = generated = 0
     while k < corners:
-        if k:  # it stopped because the table is full
-            keys, slots = grown(keys, slots, n)
+        if k:  # it stopped because the rows are full
+            bigger = np.empty((2 * rows.shape[0], rows.shape[1]), np.int32)
+            bigger[:n] = rows[:n]
+            rows = bigger
         k, n, generated = _corner_rows(positions, texcoords, normals, colors, corner_v,
                                        corner_vt, corner_vn, triangles, tri_face, face_starts,
-                                       face_counts, smooth, keys, slots, recent, indices,
-                                       k, n, generated)
-    return keys[:n].view(np.float32), indices, generated
+                                       face_counts, smooth, rows, recent, indices, k, n,
+                                       generated)
+    kept, first = deduplicate(rows, n)
+    if kept < n:
+        renumber(indices, first)
+    return rows[:kept].view(np.float32), indices, generated
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _corner_rows(positions, texcoords, normals, colors, corner_v, corner_vt, corner_vn,
-                 triangles, tri_face, face_starts, face_counts, smooth, keys, slots, recent,
+                 triangles, tri_face, face_starts, face_counts, smooth, rows, recent,
                  indices, k, n, generated):
-    """Fill ``indices`` and the table (keys, slots, n rows kept) from corner k on, until
-    the table is full: returns (next corner, n, generated)."""
-    width = keys.shape[1]
-    row = np.empty(width, np.int32)
+    """Fill ``indices`` with row numbers and append the rows a corner cannot reuse to
+    ``rows`` (n of them made), from corner k on, until ``rows`` is full: returns (next
+    corner, n, generated)."""
+    width = rows.shape[1]
     face = -1  # the face whose unit normal is in fx, fy, fz (computed when first needed)
     fx = fy = fz = 0.0
-    while k < indices.size and has_room(keys, slots, n):
+    while k < indices.size and n < rows.shape[0]:
         t, j = k // 3, k % 3
         k += 1
         c = triangles[t, j]
@@ -76,18 +81,17 @@ def _corner_rows(positions, texcoords, normals, colors, corner_v, corner_vt, cor
                 fx, fy, fz, _ = unit(x, y, z)
             nx, ny, nz = fx, fy, fz
         for axis in range(3):
-            row[axis] = float32_bits(np.float32(positions[v, axis]))
-        row[3] = float32_bits(np.float32(texcoords[vt, 0] if vt >= 0 else 0.0))
-        row[4] = float32_bits(np.float32(texcoords[vt, 1] if vt >= 0 else 0.0))
-        row[5] = float32_bits(np.float32(nx))
-        row[6] = float32_bits(np.float32(ny))
-        row[7] = float32_bits(np.float32(nz))
+            rows[n, axis] = float32_bits(np.float32(positions[v, axis]))
+        rows[n, 3] = float32_bits(np.float32(texcoords[vt, 0] if vt >= 0 else 0.0))
+        rows[n, 4] = float32_bits(np.float32(texcoords[vt, 1] if vt >= 0 else 0.0))
+        rows[n, 5] = float32_bits(np.float32(nx))
+        rows[n, 6] = float32_bits(np.float32(ny))
+        rows[n, 7] = float32_bits(np.float32(nz))
         if width == 11:
             for axis in range(3):
-                row[8 + axis] = float32_bits(np.float32(colors[v, axis]))
-        found = find_or_add(keys, slots, n, row)
-        n += found == n
-        indices[3 * t + j] = found
+                rows[n, 8 + axis] = float32_bits(np.float32(colors[v, axis]))
+        indices[3 * t + j] = n
         if not zero:
-            recent[v, 0], recent[v, 1], recent[v, 2] = vt, vn, found
+            recent[v, 0], recent[v, 1], recent[v, 2] = vt, vn, n
+        n += 1
     return k, n, generated

@@ -14,8 +14,8 @@ Equality is *by bits*, like the ``memcmp`` the seed's reference indexer uses:
 * two NaNs with the same bit pattern are the same vertex, different payloads are not.
 
 This is the only choice for which ``unique[indices]`` reproduces the soup bit for bit.
-The table is also what softxenon/corners.py fills while it builds the loader's rows;
-its arrays are made and grown in Python, the loops that fill them are compiled.
+softxenon/corners.py deduplicates the loader's rows with the same table
+(:func:`deduplicate`).
 """
 
 from __future__ import annotations
@@ -41,74 +41,56 @@ def _hash(row):
     return h ^ (h >> 32)
 
 
-def new_table(rows: int, width: int):
-    """Room for about ``rows`` unique rows of ``width`` words: (keys (rows, width) int32,
-    slots, a power of two at least twice as many, -1 where empty).  Made here by numpy,
-    which asks for huge pages (numba's arrays take many more page faults)."""
+def deduplicate(rows: np.ndarray, n: int) -> tuple[int, np.ndarray]:
+    """Keep each distinct row of ``rows[:n]`` (int32 words, compared as bits) once, in
+    order of first occurrence, moved to the front of ``rows``.  Returns (how many are
+    kept, ``first``: int32 (n,), the number of each row's first copy).  The slots
+    (a power of two, at least twice n, -1 where empty) are made here by numpy, which
+    asks for huge pages (numba's arrays take many more page faults)."""
     size = 16
-    while size < 2 * rows:
+    while size < 2 * n:
         size *= 2
-    return np.empty((max(rows, 1), width), np.int32), np.full(size, -1, np.int32)
+    first = np.empty(n, np.int32)
+    kept = _deduplicate(rows, n, np.full(size, -1, np.int32), first)
+    return kept, first
 
 
-def grown(keys: np.ndarray, slots: np.ndarray, n: int):
-    """The table holding n rows, twice as large (its slots rebuilt)."""
-    bigger, slots = new_table(2 * keys.shape[0], keys.shape[1])
-    bigger[:n] = keys[:n]
-    _rebuild(bigger, slots, n)
-    return bigger, slots
-
-
+# The rows are looked up in a loop of their own, after they are all made: its look-ups
+# do not wait on one another, so the processor has several of them in flight (inside
+# the loop that makes the rows each one waited for its slot).
 @njit(cache=True, nogil=True)
-def _rebuild(keys, slots, n):
-    """Put rows 0 .. n - 1 of ``keys`` into the empty ``slots``."""
+def _deduplicate(rows, n, slots, first):
     mask = slots.size - 1
+    width = rows.shape[1]
+    kept = 0
     for k in range(n):
-        slot = _hash(keys[k]) & mask
-        while slots[slot] >= 0:
-            slot = (slot + 1) & mask
-        slots[slot] = k
-
-
-@njit(cache=True, forceinline=True)
-def has_room(keys, slots, n):
-    """Whether the table holding n rows takes one more (slots at most half full)."""
-    return n < keys.shape[0] and 2 * (n + 1) <= slots.size
-
-
-@njit(cache=True, forceinline=True)
-def find_or_add(keys, slots, n, row):
-    """The number of ``row`` among the n rows kept in ``keys``; if it is new it becomes
-    row n (the caller counts it).  The table must have room (:func:`has_room`).  (The
-    copies are loops: numba's slice assignment takes seconds to compile.)"""
-    mask = slots.size - 1
-    slot = _hash(row) & mask
-    while True:
-        k = slots[slot]
-        if k < 0:
-            for c in range(row.size):
-                keys[n, c] = row[c]
-            slots[slot] = n
-            return n
-        same = True
-        for c in range(row.size):
-            if keys[k, c] != row[c]:
-                same = False
+        slot = _hash(rows[k]) & mask
+        while True:
+            s = slots[slot]
+            if s < 0:  # a new row: the kept ones are rows[:kept], and kept <= k
+                for c in range(width):  # a loop: slice assignment is slow to compile
+                    rows[kept, c] = rows[k, c]
+                slots[slot] = kept
+                first[k] = kept
+                kept += 1
                 break
-        if same:
-            return k
-        slot = (slot + 1) & mask
+            same = True
+            for c in range(width):
+                if rows[s, c] != rows[k, c]:
+                    same = False
+                    break
+            if same:
+                first[k] = s
+                break
+            slot = (slot + 1) & mask
+    return kept
 
 
 @njit(cache=True, nogil=True)
-def _index_rows(bits, keys, slots, indices, r, n):
-    """Index rows r .. of ``bits`` until the table is full: returns (next row, n)."""
-    while r < bits.shape[0] and has_room(keys, slots, n):
-        k = find_or_add(keys, slots, n, bits[r])
-        n += k == n
-        indices[r] = k
-        r += 1
-    return r, n
+def renumber(indices, first):
+    """indices[i] = first[indices[i]], in place."""
+    for i in range(indices.size):
+        indices[i] = first[indices[i]]
 
 
 def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,15 +109,9 @@ def index_vertices(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return soup.copy(), np.zeros(0, np.uint32)
     if k == 0:  # every empty row equals every other: one unique (empty) vertex
         return np.zeros((1, 0), np.float32), np.zeros(m, np.uint32)
-    bits = soup.view(np.int32)
-    keys, slots = new_table(min(m, 1 << 16), k)
-    indices = np.empty(m, np.uint32)
-    r = n = 0
-    while r < m:
-        if r:  # it stopped because the table is full
-            keys, slots = grown(keys, slots, n)
-        r, n = _index_rows(bits, keys, slots, indices, r, n)
-    return keys[:n].view(np.float32).copy(), indices
+    rows = soup.view(np.int32).copy()
+    kept, first = deduplicate(rows, m)
+    return rows[:kept].view(np.float32).copy(), first.view(np.uint32)
 
 
 @dataclass
