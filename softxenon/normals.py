@@ -101,7 +101,7 @@ def _pairwise(positions, corner_v, start, count, lo, n):
     return sums[0, 0], sums[0, 1], sums[0, 2]
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, forceinline=True)
 def newell_normal(positions, corner_v, start, count):
     """Newell's normal of the polygon with corners ``positions[corner_v[start:start +
     count]]`` in winding order: it points the way a counter-clockwise winding faces and
@@ -109,16 +109,16 @@ def newell_normal(positions, corner_v, start, count):
     The first term plus the pairwise sum of the others: np.add.reduceat's order."""
     # (no literal numbers in these calls: numba compiles a function once per literal)
     x, y, z = _newell_term(positions, corner_v, start, count, start)
-    if count > 1:
-        if count <= 8:  # the usual polygon: the others one by one from -0.0, written out
-            sx = sy = sz = -0.0
-            for k in range(start + 1, start + count):
-                tx, ty, tz = _newell_term(positions, corner_v, start, count, k)
-                sx, sy, sz = sx + tx, sy + ty, sz + tz
-        else:
-            sx, sy, sz = _pairwise(positions, corner_v, start, count, start + 1, count - 1)
-        x, y, z = x + sx, y + sy, z + sz
-    return x, y, z
+    # the others (none for count 1: x + -0.0 is x), in two arms that both read the
+    # arrays: an arm that does not would keep numba counting references to them
+    sx = sy = sz = -0.0
+    if count <= 8:  # the usual polygon: one by one from -0.0, written out
+        for k in range(start + 1, start + count):
+            tx, ty, tz = _newell_term(positions, corner_v, start, count, k)
+            sx, sy, sz = sx + tx, sy + ty, sz + tz
+    else:
+        sx, sy, sz = _pairwise(positions, corner_v, start, count, start + 1, count - 1)
+    return x + sx, y + sy, z + sz
 
 
 @njit(cache=True, forceinline=True)

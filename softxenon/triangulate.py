@@ -28,12 +28,16 @@ def _length(x, y, z):
     return math.sqrt((x * x + y * y) + z * z)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def is_concave(positions, corner_v, start, count, nx, ny, nz):
     """Whether the polygon has a corner that turns against the normal (nx, ny, nz) by
-    more than a relative tolerance (collinear corners, turn ~ 0, are not a notch)."""
+    more than a relative tolerance (collinear corners, turn ~ 0, are not a notch).
+    (One way out of the loop: an early return kept numba counting references to the
+    arrays at every call, see softxenon/objscan.py.)"""
     n_length = _length(nx, ny, nz)
-    for k in range(count):
+    concave = False
+    k = 0
+    while k < count and not concave:
         p = corner_v[start + k]
         q = corner_v[start + (k - 1 if k > 0 else count - 1)]  # previous corner
         r = corner_v[start + (k + 1 if k + 1 < count else 0)]  # next corner
@@ -45,9 +49,9 @@ def is_concave(positions, corner_v, start, count, nx, ny, nz):
         turn = (cx * nx + cz * nz) + cy * ny
         if turn < 0.0:  # the tolerance is below zero: only then is the scale needed
             scale = (_length(ix, iy, iz) * _length(ox, oy, oz)) * n_length
-            if turn < -1e-9 * scale:
-                return True
-    return False
+            concave = turn < -1e-9 * scale
+        k += 1
+    return concave
 
 
 @njit(cache=True, forceinline=True)
