@@ -7,6 +7,8 @@
   back-end's mesh (tests/numpy_loader.py, the code before it was compiled), bit for bit
   but for the sign and payload of NaNs made by arithmetic on non-finite input.
 * The number parser is float()'s, bit for bit, where it claims to be exact.
+* A file scanned as two halves (objscan.scan on large files) gives the records of one
+  scan, wherever it is split.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from hypothesis import strategies as st
 import numpy_loader
 from conftest import REPO
 from softxenon import obj as obj_module
-from softxenon import objtext
+from softxenon import objscan, objtext
 from softxenon.errors import ObjError
 from softxenon.indexer import index_vertices
 from softxenon.strtod import BAD, FAST, parse_decimal
@@ -202,6 +204,72 @@ def test_ear_clipping_cuts_the_same_ears_as_numpy(shape, seed, scale, offset):
     triangles, _, concave = triangulate(points, corner_v, counts)
     assert concave == expected_concave == 1
     assert triangles.tolist() == expected.tolist()
+
+
+# ------------------------------------------------------------------ a scan in two halves
+
+def _scanned(data: np.ndarray, middle: int):
+    """objscan.scan's records (a dict of comparable values, or None) with the file split
+    at byte ``middle`` (0: one scan)."""
+    with mock.patch.object(objscan, "_middle", lambda d: middle):
+        found = objscan.scan(data)
+    if found is None:
+        return None
+    return {k: (v.dtype.str, v.shape, v.tobytes()) if isinstance(v, np.ndarray) else v
+            for k, v in vars(found).items()}
+
+
+def _same_records_split_anywhere(data: np.ndarray, most: int = 60):
+    """Split at up to ``most`` line starts (all of them in a short file): each gives
+    the one-scan records."""
+    whole = _scanned(data, 0)
+    starts = np.flatnonzero(data[:-1] == 10) + 1
+    if starts.size > most:
+        starts = starts[np.linspace(0, starts.size - 1, most).astype(int)]
+    for middle in starts.tolist():
+        assert _scanned(data, middle) == whole, f"split at byte {middle}"
+
+
+@pytest.mark.parametrize("path", MODEL_FILES, ids=lambda p: str(p.relative_to(REPO)))
+def test_a_split_scan_reads_every_model_as_one_scan(path):
+    _same_records_split_anywhere(np.fromfile(path, np.uint8))
+
+
+def test_a_split_scan_counts_on_from_the_first_half():
+    """Everything the second half reads is counted on from the first: lines, records,
+    faces, bytes of other lines, slow numbers' places, colours in one half only, the
+    first short face, l and p records; a negative index there (which it cannot resolve)
+    makes the first half's scan go on over it; CRLF and CR line ends."""
+    head = ("# head\r\nv 0 0 0\nv 1 0 0 0.5\nv 0 1 0\nvt 0 0\nvt 1e400 1\nvn 0 0 1\n"
+            "o first\ng a b\nusemtl red\nf 1/1/1 2/2/1 3/1/1\nf 1 2\nl 1 2\n")
+    tail = ("v 0 0 1 1 0 0\r\nv 0.30000000000000004 nan 1\nvt 0.5 0.5\nvn 1 0 0\n"
+            "o second \u00e9\nf 4/3/2 5/3/2 1/1/1\nf 4 5\np 1\rf -1 -2 -3\n"
+            "s off\nmtllib x.mtl\nf 6 4 5\nv 1 1 1\n")
+    for text in (head + tail, head + tail.replace("f -1 -2 -3", "f 6 5 4"),
+                 head.replace("v 1 0 0 0.5", "v 1 0 0 0.2 0.3 0.4") + tail.replace(" 1 0 0\r", "\r")):
+        data = np.frombuffer(bytearray(text.encode()), np.uint8)
+        assert _scanned(data, 0) is not None
+        starts = np.flatnonzero(data[:-1] == 10) + 1
+        for middle in starts.tolist():
+            assert _scanned(data, middle) == _scanned(data, 0), (text, middle)
+
+
+@_FUZZ
+@given(mutated_text("obj"), st.floats(0.0, 1.0))
+def test_a_split_scan_agrees_on_fuzzed_text(case, where):
+    data = np.frombuffer(bytearray(case[1].encode("utf-8", errors="surrogatepass")), np.uint8)
+    starts = np.flatnonzero(data[:-1] == 10) + 1
+    if starts.size:
+        middle = int(starts[int(where * (starts.size - 1))])
+        assert _scanned(data, middle) == _scanned(data, 0)
+
+
+def test_large_files_are_split_in_the_middle_at_a_line_start():
+    data = np.frombuffer(bytearray(b"v 0 0 0\r\n" * (objscan.SPLIT_FROM // 9 + 1)), np.uint8)
+    middle = objscan._middle(data)
+    assert data.size // 2 <= middle < data.size // 2 + 10 and data[middle - 1] == 10
+    assert objscan._middle(data[:objscan.SPLIT_FROM - 1]) == 0  # small: one scan
+    assert objscan._middle(np.full(objscan.SPLIT_FROM, 32, np.uint8)) == 0  # no line end
 
 
 # -------------------------------------------------------------------------------- numbers
