@@ -303,7 +303,8 @@ def _mesh(r: Records, g: Geometry, src: Source, base_dir, tell=None) -> Mesh:
     triangles, tri_face, concave = triangulate(g.positions, g.corner_v, g.face_counts)
     smooth = (smooth_normals(g.positions, g.corner_v, triangles) if np.any(g.corner_vn < 0)
               else np.zeros((0, 3)))  # smooth normals only where a corner has no vn
-    starts = np.cumsum(g.face_counts, dtype=np.int64) - g.face_counts
+    starts = np.cumsum(g.face_counts, dtype=np.int64)
+    starts -= g.face_counts  # each face's first corner
     colors = g.colors if g.colors is not None else np.zeros((0, 3))
     tell(0.8)
     unique, indices, generated = corner_vertices(

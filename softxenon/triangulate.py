@@ -15,6 +15,7 @@ plane decide differently otherwise.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -145,6 +146,11 @@ def _ear_clip(pts, count, remaining, triangles, tri_face, t, face, start):
                  start + remaining[2])
 
 
+# Meshes from this many faces on are triangulated in two halves at once, on two threads
+# (the kernel releases the GIL; each face's triangles go where one pass would put them).
+SPLIT_FROM = 100_000
+
+
 def triangulate(positions: np.ndarray, corner_v: np.ndarray, counts: np.ndarray):
     """Triangles of every face, in file order: (triangles int32 (T, 3) of corner numbers,
     the face of each int32 (T,), how many faces were concave).  Face f has corners
@@ -153,23 +159,38 @@ def triangulate(positions: np.ndarray, corner_v: np.ndarray, counts: np.ndarray)
     total = int(np.sum(counts, dtype=np.int64)) - 2 * len(counts)
     triangles = np.empty((total, 3), np.int32)
     tri_face = np.empty(total, np.int32)
-    concave = _triangulate(positions, corner_v, counts, triangles, tri_face)
-    return triangles, tri_face, concave
+    faces = len(counts)
+    if faces < max(SPLIT_FROM, 2):
+        concave = _triangulate(positions, corner_v, counts, 0, faces, 0, 0, triangles, tri_face)
+        return triangles, tri_face, concave
+    half = faces // 2
+    start = int(np.sum(counts[:half], dtype=np.int64))  # the second half's first corner
+    second = []
+    thread = threading.Thread(target=lambda: second.append(_triangulate(
+        positions, corner_v, counts, half, faces, start, start - 2 * half, triangles, tri_face)))
+    thread.start()
+    try:
+        concave = _triangulate(positions, corner_v, counts, 0, half, 0, 0, triangles, tri_face)
+    finally:
+        thread.join()
+    return triangles, tri_face, concave + second[0]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _triangulate(positions, corner_v, counts, triangles, tri_face):
+def _triangulate(positions, corner_v, counts, first, last, start, t, triangles, tri_face):
+    """Faces first .. last - 1, the first of them starting at corner ``start``, into
+    triangles[t:]: returns how many were concave."""
     largest = 0
-    for f in range(counts.size):
+    for f in range(first, last):
         largest = max(largest, counts[f])
     pts = np.empty((largest, 2))
     remaining = np.empty(largest, np.int64)
-    # np.int64 where a plain 0 would be a literal: numba compiles a helper again for each
-    # literal value it is given
-    t = np.int64(0)
-    start = np.int64(0)
+    # np.int64 where a plain number would be a literal: numba compiles a helper again for
+    # each literal value it is given
+    t = np.int64(t)
+    start = np.int64(start)
     concave = 0
-    for f in range(counts.size):
+    for f in range(first, last):
         n = np.int64(counts[f])
         ear = False
         if n > 3:  # a triangle is never concave

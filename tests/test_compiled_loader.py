@@ -8,7 +8,7 @@
   but for the sign and payload of NaNs made by arithmetic on non-finite input.
 * The number parser is float()'s, bit for bit, where it claims to be exact.
 * A file scanned as two halves (objscan.scan on large files) gives the records of one
-  scan, wherever it is split.
+  scan, wherever it is split; faces triangulated as two halves give one pass's triangles.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import numpy_loader
 from conftest import REPO
 from softxenon import obj as obj_module
 from softxenon import objscan, objtext
+from softxenon import triangulate as triangulate_module
 from softxenon.errors import ObjError
 from softxenon.indexer import index_vertices
 from softxenon.strtod import BAD, FAST, parse_decimal
@@ -262,6 +263,13 @@ def test_a_split_scan_agrees_on_fuzzed_text(case, where):
     if starts.size:
         middle = int(starts[int(where * (starts.size - 1))])
         assert _scanned(data, middle) == _scanned(data, 0)
+
+
+@pytest.mark.parametrize("path", MODEL_FILES, ids=lambda p: str(p.relative_to(REPO)))
+def test_triangulating_two_halves_at_once_gives_one_pass_triangles(path, monkeypatch):
+    one = _outcome(lambda: obj_module.load_obj(path))
+    monkeypatch.setattr(triangulate_module, "SPLIT_FROM", 0)  # every mesh of 2 faces on
+    assert _outcome(lambda: obj_module.load_obj(path)) == one
 
 
 def test_large_files_are_split_in_the_middle_at_a_line_start():
