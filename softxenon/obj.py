@@ -10,7 +10,7 @@ that "soup" to the VBO indexer.  This loader produces the same vertices, compile
    (softxenon/objtext.py), which also names the line of every error.
 2. **Triangles** (softxenon/triangulate.py): fans, and ear clipping for concave faces.
 3. **Vertices** (softxenon/corners.py): one row per triangle corner with its normal
-   (softxenon/normals.py), deduplicated as it is made (softxenon/indexer.py).
+   (softxenon/normals.py), deduplicated by the indexer (softxenon/indexer.py).
 
 Errors (a bad index, a bad number, an unreadable file) raise
 :class:`softxenon.errors.ObjError` with ``path:line: reason``; oddities that still give a
@@ -175,7 +175,7 @@ def load_obj(path) -> Mesh:
 
 # Every path of a load through the compiled kernels: corners with and without vt and vn
 # (smooth normals), a convex quad (a fan), a concave pentagon (ear clipping), and more
-# distinct corners than positions (the vertex table grows).
+# distinct corners than positions (the array of vertex rows grows).
 _WARM_UP_OBJ = "".join(
     ["v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.2 0\nvn 0 0 1\n"]
     + [f"vt {k / 32} 0\n" for k in range(32)]

@@ -6,7 +6,9 @@ with '#' ends the record) and resolves face indices (negative ones count back fr
 records before the face; positive ones are checked against the totals at the end).  One
 pass over the bytes: :func:`_fill` writes records until an array is full, then
 :func:`scan` (Python) grows that array and lets it go on from the line it stopped at
-(growing arrays inside the compiled loop itself made it twice as slow).
+(growing arrays inside the compiled loop itself made it twice as slow).  A large file
+is scanned as two halves at once, on two threads, and the halves' records are joined
+(:func:`scan`).
 
 It does not guess: anything it does not handle exactly as the Python path would -- a
 continuation backslash, a '#' inside a token, a byte outside ASCII in a record, a token
@@ -79,7 +81,7 @@ def _is_blank(c):
 
 # The helpers below read the file through a pointer to its bytes (``data``, ``n`` of
 # them: see _bytes_of), not through the array: numba counts the references to an array
-# passed to a function, two atomic operations a call, which took 40 % of the scan.
+# passed to a function (two atomic operations a call), which dominated the scan.
 # The small loops (line end, blanks, token end) are inlined by numba itself
 # (inline='always'): inlined by LLVM (forceinline), as the other helpers are, they ran
 # at half the speed.
