@@ -57,25 +57,25 @@ def _corner_rows(positions, texcoords, normals, colors, corner_v, corner_vt, cor
     width = rows.shape[1]
     face = -1  # the face whose unit normal is in fx, fy, fz (computed when first needed)
     fx = fy = fz = 0.0
+    corners = triangles.reshape(-1)  # corner k of the mesh is corner k % 3 of triangle k // 3
     while k < indices.size and n < rows.shape[0]:
-        t, j = k // 3, k % 3
-        k += 1
-        c = triangles[t, j]
+        c = corners[k]
         v, vt, vn = corner_v[c], corner_vt[c], corner_vn[c]
         if vn < 0:
             generated += 1
         # only corners with their own normal are remembered: the same (v, vt, vn)
         # has its own normal too, hence the same row
         if recent[v, 2] >= 0 and recent[v, 0] == vt and recent[v, 1] == vn:
-            indices[3 * t + j] = recent[v, 2]
+            indices[k] = recent[v, 2]
+            k += 1
             continue
         if vn >= 0:
             nx, ny, nz, zero = unit(normals[vn, 0], normals[vn, 1], normals[vn, 2])
         else:
             nx, ny, nz, zero = unit(smooth[v, 0], smooth[v, 1], smooth[v, 2])
         if zero:  # the face's normal instead
-            if face != tri_face[t]:
-                face = tri_face[t]
+            if face != tri_face[k // 3]:
+                face = tri_face[k // 3]
                 x, y, z = newell_normal(positions, corner_v, face_starts[face],
                                         np.int64(face_counts[face]))
                 fx, fy, fz, _ = unit(x, y, z)
@@ -90,8 +90,9 @@ def _corner_rows(positions, texcoords, normals, colors, corner_v, corner_vt, cor
         if width == 11:
             for axis in range(3):
                 rows[n, 8 + axis] = float32_bits(np.float32(colors[v, axis]))
-        indices[3 * t + j] = n
+        indices[k] = n
         if not zero:
             recent[v, 0], recent[v, 1], recent[v, 2] = vt, vn, n
         n += 1
+        k += 1
     return k, n, generated
