@@ -44,7 +44,8 @@ def corner_vertices(positions, texcoords, normals, colors, corner_v, corner_vt, 
     kept, first = deduplicate(rows, n)
     if kept < n:
         renumber(indices, first)
-    return rows[:kept].view(np.float32), indices, generated
+    unique = rows[:kept] if 2 * kept >= n else rows[:kept].copy()  # the mesh keeps these
+    return unique.view(np.float32), indices, generated
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

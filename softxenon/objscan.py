@@ -128,7 +128,7 @@ def _in_record(data, n, i):
 def _keyword(a, b, length):
     """What a line is whose first token has ``length`` bytes, the first two ``a`` and
     ``b`` (a token with bytes outside ASCII is _OTHER too: Python splits at non-ASCII
-    spaces, so it decides what the line is).  (Bytes, not the array: see _fill.)"""
+    spaces, so it decides what the line is)."""
     kind = _OTHER
     if a == 35:  # '#'
         kind = _COMMENT
