@@ -6,7 +6,10 @@ in a debugger; the images are the same.
 
 The target (``softxenon.raster.target``, ``SOFTXENON_ISA``) is chosen before numba is
 imported; :data:`TARGET` says what it is, and the kernel cache is kept apart per target
-(``program.cache_dir``).
+(``program.cache_dir``).  numba's own disk cache goes to a folder named after the target
+and a hash of every source it compiles (:data:`KERNEL_SOURCES`): numba checks only a
+kernel's own file for changes, so an edit to a helper it inlines from another file
+would otherwise leave its old machine code in use.  ``NUMBA_CACHE_DIR``, if set, wins.
 
 Every LLVM or numba option below is applied only on the ISA where it was measured to
 pay (the figures are in docs/performance.md):
@@ -42,8 +45,10 @@ only when it may:
   loader reproduces OpenBLAS's roundings with it, see softxenon/triangulate.py).
 """
 
+import hashlib
 import os
 import struct
+from pathlib import Path
 
 import numpy as np
 
@@ -60,6 +65,24 @@ if os.environ.get("NUMBA_CPU_NAME") and not numba.config.CPU_NAME:
     numba.config.CPU_NAME = os.environ["NUMBA_CPU_NAME"]  # numba was imported first
 if os.environ.get("NUMBA_CPU_FEATURES") and not numba.config.CPU_FEATURES:
     numba.config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]
+
+# the package's files that numba compiles, or whose functions and constants it inlines
+KERNEL_SOURCES = ("raster/*.py", "shaders/*.py", "corners.py", "indexer.py", "normals.py", "objscan.py",
+                  "pixel_history.py", "strtod.py", "triangulate.py", "viewer/overlay.py")
+
+
+def kernel_sources_digest(root: Path = Path(__file__).resolve().parent.parent) -> str:
+    """A hash of the KERNEL_SOURCES under the package folder ``root``."""
+    digest = hashlib.sha256()
+    for pattern in KERNEL_SOURCES:
+        for path in sorted(root.glob(pattern)):
+            digest.update(f"{path.relative_to(root)}\0".encode() + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+if not numba.config.CACHE_DIR:  # read at each kernel's creation: none exists yet
+    _base = Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
+    numba.config.CACHE_DIR = str(_base / f"numba-{TARGET.tag}-{kernel_sources_digest()}")
 
 import llvmlite.binding  # noqa: E402
 
