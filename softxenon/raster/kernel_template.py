@@ -21,9 +21,11 @@ The stages around these kernels are in vertex.py (stage 1) and rasterize.py (sta
 import numpy as np
 
 from softxenon.raster.bands import band_layout, band_rows_of
+from softxenon.raster.conventions import FILTER_MIPMAP
 from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import SHADER_OPTIONS, njit, njit_noalias
 from softxenon.raster.rasterize import BATCH, fragment_queue, interpolate_fragments, queue_rows, write_colours
+from softxenon.raster.texture import filter_of
 
 
 # nogil: the pipeline runs the kernels on several threads
@@ -68,6 +70,8 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
     height, width = rgba.shape[0], rgba.shape[1]
     n_bands, band_rows = band_layout(height)
     q = fragment_queue(varyings.shape[1], BATCH + width)
+    # a value, not the texture: interpolate_fragments is typed once for every filter
+    mipmapped = filter_of(tex) == FILTER_MIPMAP
     at_x, at_y, weights, duvs, frag, out = q
     # np.int64(0), not 0: numba types a bare 0 as the literal 0 and would compile the
     # kernels the count goes to once more for that type
@@ -85,7 +89,7 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
             while py <= py1:  # more than one pass only when the queue fills up
                 first = queued
                 py, queued = queue_rows(tris, t, py, py1, (token << 32) | t, ids, q, queued)
-                interpolate_fragments(tris, t, first, queued, q, tex)
+                interpolate_fragments(tris, t, first, queued, q, mipmapped)
                 interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,
                                      np.uint64(first), np.uint64(queued))
                 if py <= py1 or queued >= BATCH:  # full, or a batch's worth

@@ -58,9 +58,8 @@ from typing import NamedTuple
 import numpy as np
 
 from softxenon.raster.bands import band_layout, band_rows_of
-from softxenon.raster.conventions import FILTER_MIPMAP, HALF_PIXEL, SUBPIXEL, is_top_left
+from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, is_top_left
 from softxenon.raster.jit import njit, njit_noalias, shader_function
-from softxenon.raster.texture import filter_of
 
 SPAN_MIN = 16  # rows at least this long are trimmed to the triangle's span (row_span)
 
@@ -294,7 +293,7 @@ ONE = np.float32(1.0)
 
 # "contract": multiply-adds fused (jit.py)
 @njit_noalias(cache=True, forceinline=True, error_model="numpy", fastmath={"contract"})
-def interpolate_fragments(tris, t, lo, hi, q, tex):
+def interpolate_fragments(tris, t, lo, hi, q, mipmapped):
     """Perspective-correct weights (and uv derivatives, for a mipmapped texture) of queued
     fragments lo..hi, all of triangle t (interpolate_varyings then applies the weights to
     the varyings): loops over the fragments with no branch and no float64, which LLVM
@@ -316,7 +315,7 @@ def interpolate_fragments(tris, t, lo, hi, q, tex):
         weights[0, i] = q0 * s
         weights[1, i] = q1 * s
         weights[2, i] = q2 * s
-    if filter_of(tex) == FILTER_MIPMAP:  # a constant: compiled once per filter
+    if mipmapped:  # a constant once LLVM inlines this into the draw's kernel
         (uc, ux, uy), (vc, vx, vy), (sc, sx, sy) = uv_planes(planes, tris.varyings, tris.vid[t, 0],
                                                              tris.vid[t, 1], tris.vid[t, 2])
         # uv derivatives across the 2x2 quad each pixel belongs to, as a GPU takes them
