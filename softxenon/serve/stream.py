@@ -5,8 +5,8 @@ Each turn: :func:`controls.update` with the time since the last (the held keys, 
 second), then, if anything a frame depends on changed and some page can take a frame,
 :func:`controls.apply_to_scene` and one render and encode, in a worker thread (the
 pipeline's kernels release the GIL, so the pages' messages are read meanwhile; Pillow's
-JPEG encoder holds it, so encoding beside the next render would only slow that render).  Nothing changes, or every page still has a frame on its way: nothing is
-rendered.  No frame waits for numba: until a shading's programs are ready (compiled in
+JPEG encoder holds it, so encoding beside the next render would only slow that render).
+Nothing changes, or every page still has a frame on its way: nothing is rendered.  No frame waits for numba: until a shading's programs are ready (compiled in
 worker processes, softxenon.warmup), the frames keep the shading they have.
 
 A frame message is binary: 4 bytes (big-endian) giving the length of a JSON header, the
