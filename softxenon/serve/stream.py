@@ -6,8 +6,9 @@ second), then, if anything a frame depends on changed and some page can take a f
 :func:`controls.apply_to_scene` and one render and encode, in a worker thread (the
 pipeline's kernels release the GIL, so the pages' messages are read meanwhile; Pillow's
 JPEG encoder holds it, so encoding beside the next render would only slow that render).
-Nothing changes, or every page still has a frame on its way: nothing is rendered.  No frame waits for numba: until a shading's programs are ready (compiled in
-worker processes, softxenon.warmup), the frames keep the shading they have.
+Nothing changes, or every page still has a frame on its way: nothing is rendered.  No
+frame waits for numba: until a shading's programs are ready (compiled in worker
+processes, softxenon.warmup), the frames keep the shading they have.
 
 A frame message is binary: 4 bytes (big-endian) giving the length of a JSON header, the
 header (``{"type": "frame", "frame": n, "format": "jpeg", "width": w, "height": h}``),
@@ -44,25 +45,25 @@ def encode(image, lossless: bool = False, quality: int = 90) -> bytes:
     """A top-down (H, W, 3) uint8 image as a JPEG file (or PNG, lossless and fast to write)."""
     from PIL import Image
 
-    buffer = io.BytesIO()
-    if lossless:
-        Image.fromarray(image).save(buffer, format="PNG", compress_level=1)
-    else:
-        Image.fromarray(image).save(buffer, format="JPEG", quality=quality)
-    return buffer.getvalue()
+    return _save(Image.fromarray(image), lossless, quality)
 
 
 def encode_frame(frame, lossless: bool = False, quality: int = 90) -> bytes:
     """A frame as the window takes it (top-down BGRA rows, C-contiguous) as :func:`encode`
-    writes its RGB: Pillow unpacks the BGRX pixels as it reads them (no copy first)."""
-    if lossless:
-        return encode(rgb_view(frame), True)
+    writes its RGB: Pillow unpacks the BGRX pixels into its image, about twice as fast as
+    converting the strided RGB view of them."""
     from PIL import Image
 
     h, w = frame.shape[:2]
-    image = Image.frombuffer("RGB", (w, h), frame, "raw", "BGRX", 0, 1)
+    return _save(Image.frombuffer("RGB", (w, h), frame, "raw", "BGRX", 0, 1), lossless, quality)
+
+
+def _save(image, lossless, quality) -> bytes:
     buffer = io.BytesIO()
-    image.save(buffer, format="JPEG", quality=quality)
+    if lossless:
+        image.save(buffer, format="PNG", compress_level=1)
+    else:
+        image.save(buffer, format="JPEG", quality=quality)
     return buffer.getvalue()
 
 
