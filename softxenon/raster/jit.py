@@ -80,9 +80,13 @@ def kernel_sources_digest(root: Path = Path(__file__).resolve().parent.parent) -
     return digest.hexdigest()[:16]
 
 
+def cache_base() -> Path:
+    """``$SOFTXENON_CACHE_DIR``, or ``~/.cache/softxenon/kernels``: where compiled kernels live."""
+    return Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
+
+
 if not numba.config.CACHE_DIR:  # read at each kernel's creation: none exists yet
-    _base = Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
-    numba.config.CACHE_DIR = str(_base / f"numba-{TARGET.tag}-{kernel_sources_digest()}")
+    numba.config.CACHE_DIR = str(cache_base() / f"numba-{TARGET.tag}-{kernel_sources_digest()}")
 
 import llvmlite.binding  # noqa: E402
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numba
 
-from softxenon.raster.jit import JIT_ENABLED, TARGET  # noqa: F401
+from softxenon.raster.jit import JIT_ENABLED, TARGET, cache_base  # noqa: F401
 
 
 TEMPLATE = Path(__file__).with_name("kernel_template.py")  # not imported: included per program
@@ -38,8 +38,7 @@ _linked = {}
 def cache_dir() -> Path:
     """Where linked programs and their machine code live: one folder per compile target
     (jit.TARGET.tag), so kernels built for AVX2 never serve an AVX-512 run or back."""
-    base = Path(os.environ.get("SOFTXENON_CACHE_DIR") or Path.home() / ".cache" / "softxenon" / "kernels")
-    d = base / TARGET.tag
+    d = cache_base() / TARGET.tag
     try:
         d.mkdir(parents=True, exist_ok=True)
         probe = d / ".write-test"
