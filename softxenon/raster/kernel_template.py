@@ -10,7 +10,7 @@ The template's parameters, bound by program.link:
 
     vertex_shader(vertex, u) -> (gl_Position, varyings)   the program's vertex shader
     fragment_shader(v, duv, u, tex) -> (r, g, b)          and its fragment shader
-    store_varyings(row, varyings)       a vertex's named varyings into its float32 row
+    store_varyings(out, i, varyings)    vertex i's named varyings into column i of out
     varyings_of(frag, i)                fragment i's varyings, by name, from column i
     interpolate_varyings(weights, varyings, i0, i1, i2, frag, lo, hi)
                                         every varying of fragments lo..hi, from the weights
@@ -28,18 +28,44 @@ from softxenon.raster.rasterize import BATCH, fragment_queue, interpolate_fragme
 from softxenon.raster.texture import filter_of
 
 
+VERTEX_BATCH = 512  # vertices shaded together: their columns stay in the L1 cache
+
+
 # nogil: the pipeline runs the kernels on several threads
-@njit(cache=True, nogil=True)
+@njit_noalias(cache=True, nogil=True)
 def run_vertex_shader(vertices, u, clip, varyings):
     """Stage 1 (vertex.py): the vertex shader on every vertex, its gl_Position into
-    ``clip`` and its varyings into the vertex's row of ``varyings``."""
-    for i in range(vertices.shape[0]):
-        (x, y, z, w), out = vertex_shader(vertices[i], u)
-        clip[i, 0] = x
-        clip[i, 1] = y
-        clip[i, 2] = z
-        clip[i, 3] = w
-        store_varyings(varyings[i], out)
+    ``clip`` and its varyings into the vertex's row of ``varyings``.  A batch at a time:
+    shade_vertices writes its results in columns, which are then turned into rows."""
+    n, floats = vertices.shape[0], varyings.shape[1]
+    position = np.empty((4, VERTEX_BATCH), np.float64)
+    out = np.empty((floats, VERTEX_BATCH), np.float32)
+    for start in range(0, n, VERTEX_BATCH):
+        m = min(VERTEX_BATCH, n - start)
+        shade_vertices(vertices, start, m, u, position, out)
+        for i in range(m):
+            for k in range(4):
+                clip[start + i, k] = position[k, i]
+            for k in range(floats):
+                varyings[start + i, k] = out[k, i]
+
+
+# noalias, columns out, and no ZeroDivisionError branch: LLVM then runs the loop 8
+# vertices at a time (with rows out it stays one at a time)
+@njit_noalias(cache=True, nogil=True, error_model="numpy")
+def shade_vertices(vertices, start, n, u, position, out):
+    """The vertex shader on the n vertices from row ``start``: vertex start + i's
+    gl_Position into column i of ``position``, its varyings into column i of ``out``."""
+    for i in range(n):
+        j = start + i
+        vertex = (vertices[j, 0], vertices[j, 1], vertices[j, 2], vertices[j, 3],
+                  vertices[j, 4], vertices[j, 5], vertices[j, 6], vertices[j, 7])
+        (x, y, z, w), v = vertex_shader(vertex, u)
+        position[0, i] = x
+        position[1, i] = y
+        position[2, i] = z
+        position[3, i] = w
+        store_varyings(out, i, v)
 
 
 # noalias: the batch's buffers are its own, so LLVM may run the loop 8 fragments at a time

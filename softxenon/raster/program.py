@@ -105,7 +105,7 @@ def varying_accessors(program) -> str:
     order = {name: k for k, name in enumerate(names)}  # where the vertex shader returns it
     where = ", ".join(f"{name} {at}-{at + width - 1}" if width > 1 else f"{name} {at}"
                       for name, at, width in program.layout)
-    stores = "\n".join(f"    row[{at + c}] = out[{order[name]}][{c}]"
+    stores = "\n".join(f"    out[{at + c}, i] = v[{order[name]}][{c}]"
                        for name, at, width in program.layout for c in range(width))
     column = {name: (at, width) for name, at, width in program.layout}
     def field(name):  # a tuple of the varying's columns
@@ -120,8 +120,8 @@ def varying_accessors(program) -> str:
 
 
 @njit(cache=True, **SHADER_OPTIONS)
-def store_varyings(row, out):
-    """A vertex's varyings, as its vertex shader returned them, into its row."""
+def store_varyings(out, i, v):
+    """Vertex i's varyings, as its vertex shader returned them, into column i of out."""
 {stores}
 
 

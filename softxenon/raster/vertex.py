@@ -6,9 +6,11 @@ out  clip      float64 (>=N, 4)  gl_Position: clip-space x y z w
      varyings  float32 (>=N, V)  whatever the shader passes on to the fragment stage
 
 The loop that runs the vertex shader, ``run_vertex_shader``, is in kernel_template.py: it
-is compiled once per shader program, with the program's vertex shader.  Shaders run per
-*unique* vertex, which is what the VBO indexer buys: a vertex shared by six triangles is
-shaded once, as on a GPU's post-transform cache.
+is compiled once per shader program, with the program's vertex shader.  It shades 512
+vertices at a time into columns, so that LLVM runs the shader in SIMD lanes, then copies
+the columns into the rows.  Shaders run per *unique* vertex, which is what the VBO
+indexer buys: a vertex shared by six triangles is shaded once, as on a GPU's
+post-transform cache.
 """
 
 from softxenon.raster.jit import njit

@@ -6,7 +6,7 @@ smallest complete one)::
     Out = varyings(uv=2, colour=3)      # what the vertex shader passes on, by name
 
     def my_vertex(vertex, u):           # once per unique vertex
-        # vertex: the 8 floats of the VBO (x y z, u v, nx ny nz); u: Uniforms
+        # vertex: a tuple of the 8 float32 of the VBO (x y z, u v, nx ny nz); u: Uniforms
         return (x, y, z, w), Out(uv=uv_of(vertex), colour=(r, g, b))   # gl_Position, varyings
 
     def my_fragment(v, duv, u, tex):    # once per visible pixel
