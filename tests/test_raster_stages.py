@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from rasterkit import TEXTURED, UNLIT, WHITE, clip_uniforms, coverage, draw, vertex_array
 from softxenon import transforms
-from softxenon.raster.clip import clip_triangles
+from softxenon.raster.clip import clip_triangles, vertex_outcodes
 from softxenon.raster.pipeline import Pipeline
 from softxenon.raster.setup import setup_triangles, triangle_buffers
 from softxenon.raster.texture import (build_texture, level_of_detail, level_size, level_texels, pack_texels,
@@ -71,7 +71,9 @@ def _clip(clip_positions, indices, n_var=1):
     clip = np.zeros((n + 32, 4)); clip[:n] = clip_positions
     var = np.zeros((n + 32, n_var), np.float32); var[:n, 0] = np.arange(n)
     tris = np.zeros((32, 3), np.int32)  # the dtypes the pipeline passes
-    nt, nv = clip_triangles(np.asarray(indices, np.uint32), n, clip, var, tris)
+    codes = np.empty(n, np.int32)
+    vertex_outcodes(clip, 0, n, codes)
+    nt, nv = clip_triangles(np.asarray(indices, np.uint32), n, clip, var, tris, n, codes)
     return tris[:nt], clip[:nv], var[:nv]
 
 
@@ -390,7 +392,9 @@ def test_clip_never_writes_past_the_varyings_it_is_given():
     store = np.full((64, 1), 7.0, np.float32)
     var = store[:3]  # room for the three vertices only: clipping needs two more
     tris = np.zeros((32, 3), np.int32)
-    assert clip_triangles(np.array([0, 1, 2], np.uint32), 3, clip, var, tris) == (-1, -1)
+    codes = np.empty(3, np.int32)
+    vertex_outcodes(clip, 0, 3, codes)
+    assert clip_triangles(np.array([0, 1, 2], np.uint32), 3, clip, var, tris, 3, codes) == (-1, -1)
     assert (store[3:] == 7.0).all()  # nothing written past the view
 
 
@@ -416,3 +420,49 @@ def test_a_draw_slot_clips_within_its_varyings_after_another_program_grew_it():
     fresh.clear()
     fresh.queue(UNLIT, small, idx[:6 * 40], clip_uniforms(cam), WHITE)
     assert stats.triangles_clipped > 2 * 40 and (image == fresh.image()).all() and image.any()
+
+
+def test_a_big_draw_clipped_and_set_up_in_parts_is_the_one_thread_draw(monkeypatch):
+    # pipeline.clip_and_set_up_in_parts (a queued draw, as Renderer's frames): each thread
+    # clips and sets up a part of the index buffer.  Random triangles around the eye (many cut by the near and side planes: more
+    # new vertices than a part's first room, so its retry runs too), a NaN vertex and a bad
+    # index: the image, the depth, the winning triangle of every pixel and the counts must
+    # be those of one thread.
+    from softxenon.raster import pipeline
+    from softxenon.raster.texture import build_texture
+
+    rng = np.random.default_rng(7)
+    n = 600
+    pos = rng.uniform(-3, 3, (n, 3))
+    pos[:, 2] = rng.uniform(-6, 1.5, n)  # some behind the eye at z = 0, most in front
+    pos[:300, :2] *= 0.2
+    pos[:300, 2] -= 2.0  # the first 300 well inside the frustum
+    pos[5] = np.nan
+    v = vertex_array(pos, rng.uniform(-2, 3, (n, 2)))
+    # the first half of the triangles needs no clipping, the second much: a round in which
+    # one part is done and another runs out of room
+    idx = np.concatenate([rng.integers(0, 300, 3 * 1000), rng.integers(0, n, 3 * 1000)]).astype(np.uint32)
+    idx[7] = n + 5
+    mvp = transforms.perspective(70.0, 4 / 3, 0.5, 20.0)
+    tex = build_texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), "nearest")
+    monkeypatch.setattr(pipeline, "PARALLEL_SETUP_MIN", 64)
+    results = []
+    for threads in (1, 2, 3):
+        for cull in (0, 1):
+            p = Pipeline(80, 60, threads=threads)
+            p.clear((0.1, 0.1, 0.1))
+            stats = p.queue(TEXTURED, v, idx, clip_uniforms(mvp), tex, cull=cull)  # as a frame draws
+            image = p.image()
+            fb, slot = p.framebuffer, p._slots[0]._arrays  # the draw's work arrays: its bins
+            starts = slot["starts"].copy()
+            bins = (starts, slot["lists"][:starts[-1]].copy(), slot["bbox"][:stats.triangles_set_up].copy())
+            results.append((threads, cull, image, fb.depth.copy(), fb.ids & 0xFFFFFFFF,
+                            (stats.triangles_clipped, stats.triangles_set_up, stats.depth_passed, stats.fragments),
+                            bins))
+    for threads, cull, image, depth, ids, counts, bins in results[2:]:
+        one = results[cull]
+        assert counts == one[5] and counts[0] > 2000, (threads, cull, counts, one[5])
+        assert np.array_equal(image, one[2]) and np.array_equal(depth, one[3]) and np.array_equal(ids, one[4])
+        assert all(np.array_equal(a, b) for a, b in zip(bins, one[6]))  # the same bands' lists
+    assert results[0][5][1] > results[1][5][1] > 0  # culling dropped some
+    assert (results[0][2] != results[0][2][0, 0]).any()  # something was drawn

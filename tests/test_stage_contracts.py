@@ -40,11 +40,12 @@ def _frame_draws(monkeypatch):
 def test_every_stage_gets_the_dtypes_its_contract_names(monkeypatch):
     draws = _frame_draws(monkeypatch)
     assert documented(vertex) == {"vertices": "float32", "clip": "float64", "varyings": "float32"}
-    assert documented(clip) == {"indices": "uint32", "clip": "float64", "varyings": "float32", "tris": "int32"}
+    assert documented(clip) == {"indices": "uint32", "clip": "float64", "varyings": "float32", "codes": "int32",
+                                "tris": "int32"}
     assert documented(setup) == {"tris": "int32", "clip": "float64"}
     for d in draws:
         actual = {"vertices": d.vertices, "clip": d.clip, "varyings": d.varyings, "indices": d.indices,
-                  "tris": d.tris}
+                  "tris": d.tris, "codes": d.buffers._arrays["codes"]}  # the outcodes clip_stage made
         for module in (vertex, clip, setup):
             for name, dtype in documented(module).items():
                 assert actual[name].dtype == np.dtype(dtype), (module.__name__, name)

@@ -50,35 +50,57 @@ def bin_triangles(tris, height, bins):
     order (a counting sort), so a band's raster loop visits only its own.  Returns the
     number of entries needed; when that is more than ``bins.lists`` holds, nothing is
     written to it and the caller grows it.  Also sets ``bins.extent`` (mark_owners looks
-    no further)."""
-    kept, bbox = tris.kept, tris.bbox
+    no further).  A big draw's pipeline runs the same steps, count_bins and fill_bins, on
+    one part of the triangles per thread (pipeline.py)."""
     starts, lists, extent = bins.starts, bins.lists, bins.extent
-    n_bands, band_rows = band_layout(height)
-    band_of = np.empty(height, dtype=np.int64)  # each row's band: a look-up, not a division per triangle
-    for b in range(n_bands):
-        y0, y1 = band_rows_of(b, band_rows, height)
-        for y in range(y0, y1):
-            band_of[y] = b
-    for b in range(n_bands + 1):
-        starts[b] = 0
-    x0, y0, x1, y1 = 2**31 - 1, 2**31 - 1, -1, -1  # the extent, kept in registers
-    for t in range(kept):  # the boxes' rows are in [0, height): setup clamps them
-        for b in range(band_of[bbox[t, 1]], band_of[bbox[t, 3]] + 1):
-            starts[b + 1] += 1
-        x0, y0 = min(x0, bbox[t, 0]), min(y0, bbox[t, 1])
-        x1, y1 = max(x1, bbox[t, 2]), max(y1, bbox[t, 3])
-    extent[0], extent[1], extent[2], extent[3] = x0, y0, x1, y1
+    band_of = band_table(height)
+    n_bands = band_layout(height)[0]
+    starts[:] = 0
+    extent[0], extent[1], extent[2], extent[3] = 2**31 - 1, 2**31 - 1, -1, -1
+    count_bins(tris.bbox, 0, tris.kept, band_of, starts[1:], extent)
     for b in range(n_bands):
         starts[b + 1] += starts[b]
     total = starts[n_bands]
     if total > lists.shape[0]:
         return total
-    fill = starts[:n_bands].copy()
-    for t in range(kept):
+    fill_bins(tris.bbox, 0, tris.kept, band_of, starts[:n_bands].copy(), lists)
+    return total
+
+
+@njit(cache=True, nogil=True)
+def band_table(height):
+    """Each row's band: a look-up, not a division per triangle."""
+    n_bands, band_rows = band_layout(height)
+    band_of = np.empty(height, dtype=np.int64)
+    for b in range(n_bands):
+        y0, y1 = band_rows_of(b, band_rows, height)
+        for y in range(y0, y1):
+            band_of[y] = b
+    return band_of
+
+
+@njit(cache=True, nogil=True)
+def count_bins(bbox, lo, hi, band_of, counts, extent):
+    """counts[b] += the triangles of rows [lo, hi) of ``bbox`` whose box touches band b,
+    and ``extent`` (x0, y0, x1, y1) grown to their boxes.  The boxes' rows are in
+    [0, height): setup clamps them."""
+    x0, y0, x1, y1 = extent[0], extent[1], extent[2], extent[3]  # kept in registers
+    for t in range(lo, hi):
+        for b in range(band_of[bbox[t, 1]], band_of[bbox[t, 3]] + 1):
+            counts[b] += 1
+        x0, y0 = min(x0, bbox[t, 0]), min(y0, bbox[t, 1])
+        x1, y1 = max(x1, bbox[t, 2]), max(y1, bbox[t, 3])
+    extent[0], extent[1], extent[2], extent[3] = x0, y0, x1, y1
+
+
+@njit(cache=True, nogil=True)
+def fill_bins(bbox, lo, hi, band_of, fill, lists):
+    """Triangles lo..hi - 1, in order, into the lists of the bands their boxes touch: band
+    b's next entry is lists[fill[b]]."""
+    for t in range(lo, hi):
         for b in range(band_of[bbox[t, 1]], band_of[bbox[t, 3]] + 1):
             lists[fill[b]] = t
             fill[b] += 1
-    return total
 
 
 @njit(cache=True, nogil=True)

@@ -3,10 +3,17 @@
 in   indices   uint32 (3T,)         three vertex indices per triangle (the IBO)
      clip      float64 (cap, 4)     clip positions; rows [0, N) from the vertex stage
      varyings  float32 (cap, V)
+     codes     int32 (N,)           each vertex's outcode (vertex_outcodes, below)
 out  tris      int32 (capT, 3)      the triangles to rasterize, as vertex indices
-     clip, varyings                 new vertices made by clipping, appended after row N
-     returns (triangles written, vertices in use), or (-1, -1) when a buffer is too
-     small: the caller grows it and calls again (nothing is ever written out of bounds)
+     clip, varyings                 new vertices made by clipping, from row ``first_new``
+                                    (>= N; N for one call over the whole index buffer)
+     returns (triangles written, the row after the last new vertex), or (-1, -1) when a
+     buffer is too small: the caller grows it and calls again (nothing is ever written
+     out of bounds)
+
+``clip_stage`` (pipeline.py) runs ``vertex_outcodes`` then ``clip_triangles``.  For a big
+draw the pipeline cuts the vertices and the index buffer into one part per thread: each
+part writes its own rows of ``tris`` and its new vertices from a ``first_new`` of its own.
 
 A triangle whose three vertices are inside every plane is passed on as it is (the common
 case: three index copies).  One wholly outside a single plane is dropped.  The rest are
@@ -104,16 +111,21 @@ def clip_polygon(k, poly, tmp, n, clip, varyings, n_verts):
 
 
 @njit(cache=True, nogil=True)
-def clip_triangles(indices, n_vertices, clip, varyings, tris):
+def vertex_outcodes(clip, lo, hi, codes):
+    """codes[i] = outcode(clip, i) for the rows [lo, hi), NON_FINITE for a vertex with a
+    non-finite coordinate: once per vertex, as a vertex is shared by about six triangles."""
+    for i in range(lo, hi):
+        codes[i] = outcode(clip, i) if is_finite_vertex(clip, i) else NON_FINITE
+
+
+@njit(cache=True, nogil=True)
+def clip_triangles(indices, n_vertices, clip, varyings, tris, first_new, codes):
+    """The module's docstring; ``codes``: vertex_outcodes of rows [0, n_vertices)."""
     n_tris = 0
-    n_verts = n_vertices
+    n_verts = first_new
     cap_t = tris.shape[0]
     poly = [0] * MAX_POLY
     tmp = [0] * MAX_POLY
-    # outcodes once per vertex (a vertex is shared by about six triangles)
-    codes = np.empty(n_vertices, dtype=np.int32)
-    for i in range(n_vertices):
-        codes[i] = outcode(clip, i) if is_finite_vertex(clip, i) else NON_FINITE
     for t in range(indices.shape[0] // 3):
         a = indices[3 * t]
         b = indices[3 * t + 1]

@@ -22,10 +22,14 @@ import numpy as np
 
 from softxenon.raster import frame
 from softxenon.raster import program as programs
-from softxenon.raster.bands import BANDS, Bins, bands_to_bgra, bands_to_image, bin_triangles
-from softxenon.raster.clip import clip_triangles
+from softxenon.raster.bands import (BANDS, Bins, band_layout, band_table, bands_to_bgra, bands_to_image,
+                                    bin_triangles, count_bins, fill_bins)
+from softxenon.raster.clip import clip_triangles, vertex_outcodes
 from softxenon.raster.framebuffer import Framebuffer, rgba8
-from softxenon.raster.setup import CULL_NONE, Triangles, setup_triangles, triangle_buffers
+from softxenon.raster.setup import CULL_NONE, Triangles, set_up, setup_triangles, triangle_buffers, viewport_transform
+
+# From this many triangles a draw alone is clipped and set up in one part per thread
+PARALLEL_SETUP_MIN = 32_768
 
 
 @dataclass
@@ -212,8 +216,12 @@ class Pipeline:
 # --- stages 1-3 of one draw ------------------------------------------------------------------
 
 def geometry(d: Draw, workers, fb, split=True):
-    """Stages 1-3 of one draw, as Pipeline.draw runs them."""
+    """Stages 1-3 of one draw, as Pipeline.draw runs them; with ``split``, a big draw's
+    stages 2 and 3 on every thread (clip_and_set_up_in_parts)."""
     vertex_stage(d, workers, split)
+    if split and workers.threads > 1 and d.indices.shape[0] >= 3 * PARALLEL_SETUP_MIN:
+        clip_and_set_up_in_parts(d, workers, fb.width, fb.height)
+        return
     clip_stage(d)
     setup_stage(d, fb.width, fb.height)
 
@@ -234,8 +242,10 @@ def clip_stage(d: Draw):
     triangles or vertices than the buffers hold, they grow and it runs again."""
     n, t, nv = d.vertices.shape[0], d.indices.shape[0] // 3, d.n_varyings
     d.tris = d.buffers.get("tris", t + 64, (3,), np.int32)
+    codes = d.buffers.get("codes", n, (), np.int32)
+    vertex_outcodes(d.clip, 0, n, codes)
     while True:
-        n_tris, _ = clip_triangles(d.indices, n, d.clip, d.varyings, d.tris)
+        n_tris, _ = clip_triangles(d.indices, n, d.clip, d.varyings, d.tris, n, codes)
         if n_tris >= 0:
             break
         rows = 2 * min(d.clip.shape[0], d.varyings.shape[0])  # the one that ran out (another draw
@@ -255,6 +265,12 @@ def setup_stage(d: Draw, width, height):
                     buf.get("win_iw", cap_v, (), np.float64), d.varyings)
     d.triangles = out._replace(kept=setup_triangles(d.tris, d.stats.triangles_clipped, d.clip, width, height,
                                                     d.cull, out))
+    bin_stage(d, height)
+
+
+def bin_stage(d: Draw, height):
+    """The end of stage 3: each row band's list of the set-up triangles (bands.bin_triangles)."""
+    buf = d.buffers
     d.stats.triangles_set_up = d.kept
     d.bins = Bins(buf.get("starts", BANDS + 1, (), np.int64), buf.get("lists", d.kept + 2 * BANDS, (), np.int32),
                   buf.get("extent", 4, (), np.int64))
@@ -262,3 +278,79 @@ def setup_stage(d: Draw, width, height):
     if needed > d.bins.lists.shape[0]:
         d.bins = d.bins._replace(lists=buf.get("lists", needed, (), np.int32))
         bin_triangles(d.triangles, height, d.bins)
+
+
+def clip_and_set_up_in_parts(d: Draw, workers, width, height):
+    """Stages 2 and 3 of a big draw on every thread, in three rounds.  First each thread
+    takes a share of the vertices (their outcodes, their window coordinates).  Then a part
+    of the index buffer: it clips it into rows of the triangle buffer of its own, the
+    vertices it makes going to rows of its own too, sets it up there and counts its
+    triangles per band.  The parts' triangles are moved together, in submission order, and
+    each thread lists its part's in the bands.  The same triangles and bins, in the same
+    order, as clip_stage and setup_stage give (only the new vertices' row numbers differ)."""
+    n, t, nv, k = d.vertices.shape[0], d.indices.shape[0] // 3, d.n_varyings, workers.threads
+    buf = d.buffers
+    codes = buf.get("codes", n, (), np.int32)
+    win = [None] * 3
+
+    def grow(new_vertices, new_triangles):  # room for each part's new vertices and triangles
+        rows = n + k * new_vertices
+        d.clip = buf.get("clip", rows, (4,), np.float64, keep_rows=n)
+        d.varyings = buf.get(f"varyings{nv}", rows, (nv,), np.float32, keep_rows=n)
+        win[:] = (buf.get("win_xy", rows, (2,), np.int32, keep_rows=n),
+                  buf.get("win_z", rows, (), np.float64, keep_rows=n),
+                  buf.get("win_iw", rows, (), np.float64, keep_rows=n))
+        d.tris = buf.get("tris", t + k * new_triangles, (3,), np.int32)
+        return ((min(d.clip.shape[0], d.varyings.shape[0], *(w.shape[0] for w in win)) - n) // k,
+                (d.tris.shape[0] - t) // k)
+    room_v, room_t = grow(64, 64)
+
+    def vertex_share(p):
+        lo, hi = n * p // k, n * (p + 1) // k
+        vertex_outcodes(d.clip, lo, hi, codes)
+        viewport_transform(d.clip, lo, hi, width, height, *win)
+    workers.in_parallel([(vertex_share, p) for p in range(k)])
+
+    band_of, n_bands = band_table(height), band_layout(height)[0]
+    cuts = [t * p // k for p in range(k + 1)]  # part p: triangles [cuts[p], cuts[p + 1])
+    while True:
+        counts = np.zeros((k, n_bands), np.int64)  # part p's triangles in band b
+        extents = np.tile(np.array([2**31 - 1, 2**31 - 1, -1, -1], np.int64), (k, 1))
+        tri_rows = [cuts[p] + p * room_t for p in range(k)]  # where part p's triangles go
+        bbox = buf.get("bbox", d.tris.shape[0], (4,), np.int32)
+
+        def part(p):
+            a, b, lo = cuts[p], cuts[p + 1], tri_rows[p]
+            first, end = n + p * room_v, n + (p + 1) * room_v  # its new vertices' rows
+            tris, boxes = d.tris[lo:lo + b - a + room_t], bbox[lo:lo + b - a + room_t]
+            n_tris, last = clip_triangles(d.indices[3 * a:3 * b], n, d.clip[:end], d.varyings[:end], tris, first,
+                                          codes)
+            if n_tris < 0:
+                return -1, -1
+            viewport_transform(d.clip, first, last, width, height, *win)
+            kept = set_up(tris, n_tris, width, height, d.cull, Triangles(0, tris, boxes, *win, d.varyings))
+            count_bins(boxes, 0, kept, band_of, counts[p], extents[p])
+            return n_tris, kept
+        made = workers.in_parallel([(part, p) for p in range(k)])
+        if all(m[0] >= 0 for m in made):
+            break
+        room_v, room_t = grow(2 * room_v, 2 * room_t)  # a part ran out of room: the parts again
+    d.stats.triangles_clipped = sum(m[0] for m in made)
+    at = [0] * (k + 1)  # part p's triangles are to be rows [at[p], at[p + 1])
+    for p in range(k):  # each part's rows down after the ones before (numpy copes with the overlap)
+        lo, kept = tri_rows[p], made[p][1]
+        at[p + 1] = at[p] + kept
+        d.tris[at[p]:at[p + 1]] = d.tris[lo:lo + kept]
+        bbox[at[p]:at[p + 1]] = bbox[lo:lo + kept]
+    d.triangles = Triangles(at[k], d.tris, bbox, *win, d.varyings)
+    d.stats.triangles_set_up = at[k]
+
+    starts = buf.get("starts", BANDS + 1, (), np.int64)
+    starts[0] = 0
+    starts[1:n_bands + 1] = np.cumsum(counts.sum(axis=0))
+    fills = starts[:n_bands] + np.cumsum(counts, axis=0) - counts  # part p's first entry in each band
+    extent = buf.get("extent", 4, (), np.int64)
+    extent[:] = extents[:, :2].min(axis=0).tolist() + extents[:, 2:].max(axis=0).tolist()
+    d.bins = Bins(starts, buf.get("lists", int(starts[n_bands]), (), np.int32), extent)
+    workers.in_parallel([(fill_bins, bbox, at[p], at[p + 1], band_of, fills[p], d.bins.lists)
+                         for p in range(k)])

@@ -8,7 +8,9 @@ out  a Triangles (below) whose arrays it fills; returns kept, the triangles kept
 
 The divide and the viewport transform run once per vertex (a mesh's triangles share
 their vertices) and the rasterizer reads them through ``vid``: a triangle costs 28 bytes
-here, whatever the size of the mesh.  Degenerate triangles (zero area after snapping)
+here, whatever the size of the mesh.  For a big draw the pipeline runs the two halves,
+``viewport_transform`` and ``set_up``, on one part of the vertices and of the triangles
+per thread (pipeline.py).  Degenerate triangles (zero area after snapping)
 and triangles whose box holds no pixel centre are rejected, so the rasterizer never
 sees them.
 """
@@ -44,10 +46,10 @@ def triangle_buffers(n_vertices, n_triangles, varyings=None) -> Triangles:
                      np.zeros((n_vertices, 0), np.float32) if varyings is None else varyings)
 
 
-@njit(cache=True)
-def viewport_transform(clip, n, width, height, win_xy, win_z, win_iw):
-    """Perspective divide and viewport transform of clip rows [0, n)."""
-    for i in range(n):
+@njit(cache=True, nogil=True)
+def viewport_transform(clip, lo, hi, width, height, win_xy, win_z, win_iw):
+    """Perspective divide and viewport transform of clip rows [lo, hi)."""
+    for i in range(lo, hi):
         w = clip[i, 3]
         iw = 1.0 / w if w != 0.0 else 0.0
         # NDC [-1, 1] -> [0, width] x [0, height], y up, snapped to the sub-pixel grid
@@ -65,12 +67,19 @@ def viewport_transform(clip, n, width, height, win_xy, win_z, win_iw):
 def setup_triangles(tris, n_tris, clip, width, height, cull, out):
     """Set up rows [0, n_tris) of ``tris`` into ``out`` (a Triangles; its ``kept`` is not
     read, and its ``vid`` may be ``tris`` itself: rows only move forward).  Returns kept."""
-    vid, bbox, win_xy = out.vid, out.bbox, out.win_xy
     n_used = np.int64(0)  # not a literal 0: viewport_transform would be compiled for it too
     for t in range(n_tris):
         for k in range(3):
             n_used = max(n_used, tris[t, k] + 1)
-    viewport_transform(clip, n_used, width, height, win_xy, out.win_z, out.win_iw)
+    viewport_transform(clip, np.int64(0), n_used, width, height, out.win_xy, out.win_z, out.win_iw)
+    return set_up(tris, n_tris, width, height, cull, out)
+
+
+@njit(cache=True, nogil=True)
+def set_up(tris, n_tris, width, height, cull, out):
+    """setup_triangles once its vertices are in window space (out.win_xy): rows [0, n_tris)
+    of ``tris`` culled, boxed and compacted into rows [0, kept) of out.vid and out.bbox."""
+    vid, bbox, win_xy = out.vid, out.bbox, out.win_xy
     kept = 0
     for t in range(n_tris):
         i0, i1, i2 = tris[t, 0], tris[t, 1], tris[t, 2]  # read before vid (maybe tris) is written
