@@ -450,6 +450,8 @@ def test_a_big_draw_clipped_and_set_up_in_parts_is_the_one_thread_draw(monkeypat
     for threads in (1, 2, 3):
         for cull in (0, 1):
             p = Pipeline(80, 60, threads=threads)
+            p.queue(TEXTURED, v[:9], idx[:9], clip_uniforms(mvp), tex)  # a small draw first: its
+            p.image()                                                   # buffers are reused
             p.clear((0.1, 0.1, 0.1))
             stats = p.queue(TEXTURED, v, idx, clip_uniforms(mvp), tex, cull=cull)  # as a frame draws
             image = p.image()

@@ -55,7 +55,8 @@ class Buffers:
         if a is None or a.shape[0] < rows or a.shape[1:] != shape_tail:
             new = np.empty((max(rows, int(1.5 * (a.shape[0] if a is not None else 0))),) + shape_tail, dtype)
             if a is not None and keep_rows and a.shape[1:] == shape_tail:
-                new[:keep_rows] = a[:keep_rows]
+                kept = min(keep_rows, a.shape[0])  # the rows it has of them
+                new[:kept] = a[:kept]
             self._arrays[name] = a = new
         return a
 
