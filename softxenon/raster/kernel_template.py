@@ -31,7 +31,8 @@ from softxenon.raster.texture import filter_of
 VERTEX_BATCH = 512  # vertices shaded together: their columns stay in the L1 cache
 
 
-# nogil: the pipeline runs the kernels on several threads
+# nogil: the pipeline runs the kernels on several threads; noalias: vertices, clip and
+# varyings are separate arrays, so the copies into the rows run at full width
 @njit_noalias(cache=True, nogil=True)
 def run_vertex_shader(vertices, u, clip, varyings):
     """Stage 1 (vertex.py): the vertex shader on every vertex, its gl_Position into
