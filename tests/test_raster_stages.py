@@ -424,10 +424,10 @@ def test_a_draw_slot_clips_within_its_varyings_after_another_program_grew_it():
 
 def test_a_big_draw_clipped_and_set_up_in_parts_is_the_one_thread_draw(monkeypatch):
     # pipeline.clip_and_set_up_in_parts (a queued draw, as Renderer's frames): each thread
-    # clips and sets up a part of the index buffer.  Random triangles around the eye (many cut by the near and side planes: more
-    # new vertices than a part's first room, so its retry runs too), a NaN vertex and a bad
-    # index: the image, the depth, the winning triangle of every pixel and the counts must
-    # be those of one thread.
+    # clips and sets up a part of the index buffer.  Random triangles around the eye (many
+    # cut by the near and side planes: more new vertices than a part's first room, so its
+    # retry runs too), a NaN vertex and a bad index: the image, the depth, the winning
+    # triangle of every pixel, the counts and the bins must be those of one thread.
     from softxenon.raster import pipeline
     from softxenon.raster.texture import build_texture
 
@@ -468,3 +468,24 @@ def test_a_big_draw_clipped_and_set_up_in_parts_is_the_one_thread_draw(monkeypat
         assert all(np.array_equal(a, b) for a, b in zip(bins, one[6]))  # the same bands' lists
     assert results[0][5][1] > results[1][5][1] > 0  # culling dropped some
     assert (results[0][2] != results[0][2][0, 0]).any()  # something was drawn
+
+
+def test_one_draw_with_most_of_a_frames_work_splits_its_own():
+    # frame.geometry_of: draws of similar sizes are shared out between the threads, each
+    # draw on one; a draw with more than half of the work splits its own stages instead
+    # (the parts path), rather than leaving one thread with nearly all of it
+    from types import SimpleNamespace
+
+    from softxenon.raster.frame import PARALLEL_GEOMETRY_MIN, Workers, geometry_of
+
+    def fake(vertices, triangles):
+        return SimpleNamespace(vertices=np.zeros((vertices, 8)), indices=np.zeros(3 * triangles))
+    workers = Workers(2)
+    for draws, split in (([fake(100_000, 200_000), fake(500, 1_000)], True),            # a model and its marker
+                         ([fake(50_000, 100_000), fake(50_000, 100_000)], False)):      # two alike
+        assert sum(d.vertices.shape[0] + d.indices.shape[0] for d in draws) >= PARALLEL_GEOMETRY_MIN
+        calls = []
+        geometry_of(draws, workers, lambda d, split: calls.append((id(d), split)))
+        assert sorted(calls) == sorted((id(d), split) for d in draws)
+        if split:
+            assert [c[0] for c in calls] == [id(d) for d in draws]  # in order, on this thread

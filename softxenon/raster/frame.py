@@ -69,12 +69,15 @@ class Workers:
 
 def geometry_of(draws, workers, geometry):
     """Stages 1-3 of the queued draws, ``geometry(draw, split)`` each.  With several big
-    draws each thread takes a share, balanced by size; one draw alone splits its vertices
-    between the threads.  Small frames run on this thread: their kernels take microseconds
-    and the Python between them holds the GIL, so threads would only take turns."""
+    draws each thread takes a share, balanced by size; one draw alone, or one that is
+    more than half of the work, splits its own between the threads instead.  Small frames
+    run on this thread: their kernels take microseconds and the Python between them holds
+    the GIL, so threads would only take turns."""
     def size(d):  # vertices + indices: the work of its stages 1-3
         return d.vertices.shape[0] + d.indices.shape[0]
-    if workers.threads == 1 or len(draws) < 2 or sum(map(size, draws)) < PARALLEL_GEOMETRY_MIN:
+    total = sum(map(size, draws))
+    if (workers.threads == 1 or len(draws) < 2 or total < PARALLEL_GEOMETRY_MIN
+            or 2 * max(map(size, draws)) > total):
         for d in draws:
             geometry(d, split=True)
         return
