@@ -21,6 +21,7 @@ import numpy as np
 from softxenon.raster.jit import njit, njit_noalias, shader_function
 
 BANDS = 32  # row bands, shared out between threads
+EMPTY_EXTENT = (2**31 - 1, 2**31 - 1, -1, -1)  # x0, y0, x1, y1 around no box: the first box sets it
 
 
 class Bins(NamedTuple):
@@ -56,7 +57,7 @@ def bin_triangles(tris, height, bins):
     band_of = band_table(height)
     n_bands = band_layout(height)[0]
     starts[:] = 0
-    extent[0], extent[1], extent[2], extent[3] = 2**31 - 1, 2**31 - 1, -1, -1
+    extent[0], extent[1], extent[2], extent[3] = EMPTY_EXTENT
     count_bins(tris.bbox, 0, tris.kept, band_of, starts[1:], extent)
     for b in range(n_bands):
         starts[b + 1] += starts[b]

@@ -22,8 +22,8 @@ import numpy as np
 
 from softxenon.raster import frame
 from softxenon.raster import program as programs
-from softxenon.raster.bands import (BANDS, Bins, band_layout, band_table, bands_to_bgra, bands_to_image,
-                                    bin_triangles, count_bins, fill_bins)
+from softxenon.raster.bands import (BANDS, EMPTY_EXTENT, Bins, band_layout, band_table, bands_to_bgra,
+                                    bands_to_image, bin_triangles, count_bins, fill_bins)
 from softxenon.raster.clip import clip_triangles, vertex_outcodes
 from softxenon.raster.framebuffer import Framebuffer, rgba8
 from softxenon.raster.setup import CULL_NONE, Triangles, set_up, setup_triangles, triangle_buffers, viewport_transform
@@ -316,7 +316,7 @@ def clip_and_set_up_in_parts(d: Draw, workers, width, height):
     cuts = [t * p // k for p in range(k + 1)]  # part p: triangles [cuts[p], cuts[p + 1])
     while True:
         counts = np.zeros((k, n_bands), np.int64)  # part p's triangles in band b
-        extents = np.tile(np.array([2**31 - 1, 2**31 - 1, -1, -1], np.int64), (k, 1))
+        extents = np.tile(np.array(EMPTY_EXTENT, np.int64), (k, 1))
         tri_rows = [cuts[p] + p * room_t for p in range(k)]  # where part p's triangles go
         bbox = buf.get("bbox", d.tris.shape[0], (4,), np.int32)
 

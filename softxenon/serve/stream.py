@@ -4,8 +4,8 @@ messages for the pages, as the GLFW viewer's loop turns its state into window fr
 Each turn: :func:`controls.update` with the time since the last (the held keys, per
 second), then, if anything a frame depends on changed and some page can take a frame,
 :func:`controls.apply_to_scene` and one render and encode, in a worker thread (the
-pipeline's kernels release the GIL, so the pages' messages are read meanwhile; Pillow's
-JPEG encoder holds it, so encoding beside the next render would only slow that render).
+pipeline's kernels release the GIL, so the pages' messages are read meanwhile; encoding
+beside the next render was measured not to pay: docs/performance.md, "The browser viewer").
 Nothing changes, or every page still has a frame on its way: nothing is rendered.  No
 frame waits for numba: until a shading's programs are ready (compiled in worker
 processes, softxenon.warmup), the frames keep the shading they have.
