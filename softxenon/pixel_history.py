@@ -32,7 +32,7 @@ import numpy as np
 from softxenon import scene as scenes
 from softxenon.errors import SoftxenonError
 from softxenon.raster import program as programs
-from softxenon.raster.bands import BANDS, Bins, band_layout
+from softxenon.raster.bands import ALL_BANDS, BANDS, Bins, band_layout
 from softxenon.raster.clip import MAX_POLY, N_PLANES, NON_FINITE, clip_mesh
 from softxenon.raster.conventions import DEPTH_CLEAR, GUARD_BAND, HALF_PIXEL, SUBPIXEL, SUBPIXEL_BITS, W_EPSILON
 from softxenon.raster.frame import Workers
@@ -394,7 +394,7 @@ def shade_again(g: DrawGeometry, t, px, py, size) -> tuple:
     bins = Bins(starts, np.array([t], np.int32), np.array([px, py, px, py], np.int64))
     owned = np.zeros(d.kept, np.uint8)
     owned[t] = 1
-    d.linked.draw_triangles(d.triangles, bins, d.uniforms, d.texture, planes, TOKEN, owned, (0, 1))
+    d.linked.draw_triangles(d.triangles, bins, d.uniforms, d.texture, planes, TOKEN, owned, ALL_BANDS)
     word = int(planes.rgba[py, px])
     return word & 255, (word >> 8) & 255, (word >> 16) & 255
 

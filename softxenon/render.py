@@ -24,8 +24,11 @@ from softxenon.shaders import BUILTIN, UNLIT, ShaderProgram, make_uniforms
 
 
 class Renderer:
-    def __init__(self, resources: scenes.ResourceCache | None = None):
+    def __init__(self, resources: scenes.ResourceCache | None = None, overlap_geometry: bool = True):
+        """``overlap_geometry``: as frame.Workers; the viewer turns it off (its display
+        thread uses the other core while a frame's stages 1-3 run)."""
         self.resources = resources or scenes.ResourceCache()
+        self.overlap_geometry = overlap_geometry
         self.pipeline: Pipeline | None = None
         self._textures = {}  # (id of the uint8 array, filter) -> Texture with its mip chain
         self.last_stats = []
@@ -98,7 +101,7 @@ class Renderer:
     def _queue_frame(self, scene, program, cull_back, draws):
         width, height = scene.size
         if self.pipeline is None:
-            self.pipeline = Pipeline(width, height)
+            self.pipeline = Pipeline(width, height, overlap_geometry=self.overlap_geometry)
         self.pipeline.resize(width, height)
         program = program or BUILTIN[scene.shading]
         draws = scenes.prepare(scene, self.resources) if draws is None else draws

@@ -87,7 +87,7 @@ class Frame:
         from softxenon.raster.pipeline import Pipeline
         w, h = self.scene.size
         if self.renderer.pipeline is None:
-            self.renderer.pipeline = Pipeline(w, h)
+            self.renderer.pipeline = Pipeline(w, h, overlap_geometry=self.renderer.overlap_geometry)
         self.renderer.pipeline.resize(w, h)
         return self.renderer.pipeline
 

@@ -586,3 +586,114 @@ def test_one_draw_with_most_of_a_frames_work_splits_its_own():
         assert sorted(calls) == sorted((id(d), split) for d in draws)
         if split:
             assert [c[0] for c in calls] == [id(d) for d in draws]  # in order, on this thread
+
+
+def test_the_band_order_spreads_every_share_and_the_shares_cover_each_band_once():
+    # bands.band_at: with 32 bands, the first half of the order is the even bands (a
+    # thread's half of the picture spread over all of it); under 32 rows, band i is i.
+    # band_shares: runs that cover the order exactly, the first `lead` positions shorter.
+    from softxenon.raster.bands import ALL_BANDS, BANDS, band_at, band_shares
+    order = [band_at(i, BANDS) for i in range(BANDS)]
+    assert sorted(order) == list(range(BANDS)) and sorted(order[:16]) == list(range(0, BANDS, 2))
+    assert order[:4] == [0, 16, 8, 24]
+    assert [band_at(i, 20) for i in range(20)] == list(range(20))
+    assert band_shares(1) == [ALL_BANDS] == [(0, BANDS)]
+    for threads in (2, 3, 5):
+        for lead in range(BANDS // threads):
+            shares = band_shares(threads, lead)
+            assert shares[0] == (0, BANDS // threads - lead) and shares[-1][1] == BANDS
+            assert all(a[1] == b[0] and a[0] < a[1] for a, b in zip(shares, shares[1:]))
+            lengths = [hi - lo for lo, hi in shares[1:]]
+            assert max(lengths) - min(lengths) <= 1  # the others alike
+
+
+def test_balance_moves_bands_to_the_thread_that_ends_first():
+    # Workers.balance after a small frame: the calling thread ended 0.4 ms before the
+    # other, its 12 bands taking 1.6 ms: half the 1.5 bands that would even them out go
+    # back to it; then the other way; never below 0 or past all but one of its bands
+    from softxenon.raster.frame import Workers
+    workers = Workers(2)
+    workers.lead = 4.0
+    workers.balance([(None, None, 0.0, 1.6), (None, None, 0.0, 2.0)], [(0, 12), (12, 32)])
+    assert workers.lead == pytest.approx(3.25)
+    workers.balance([(None, None, 0.0, 1.6), (None, None, 0.0, 0.8)], [(0, 12), (12, 32)])
+    assert workers.lead == pytest.approx(3.25 + 1.5)
+    workers.balance([(None, None, 0.0, 1.6), (None, None, 0.0, 100.0)], [(0, 12), (12, 32)])
+    assert workers.lead == 0.0
+    workers.balance([(None, None, 0.0, 1.6), (None, None, 0.0, -100.0)], [(0, 12), (12, 32)])
+    assert workers.lead == 15.0
+
+
+@pytest.fixture(scope="module")
+def small_frame():
+    from softxenon.scene import DEFAULT_SCENE, load_scene, prepare
+    scene = load_scene(DEFAULT_SCENE).with_options(size=(160, 128))  # 32 bands of 4 rows
+    return scene, prepare(scene)
+
+
+def _frame_of(small_frame, threads, lead=None, monkeypatch=None, overlap=True):
+    from softxenon.raster import frame
+    from softxenon.render import Renderer
+    r = Renderer()
+    r.pipeline = Pipeline(160, 128, threads=threads, overlap_geometry=overlap)
+    if lead is not None:
+        r.pipeline.workers.lead = lead
+        monkeypatch.setattr(frame.Workers, "balance", lambda self, results, shares: None)
+    image = r.render(*small_frame[:1], draws=small_frame[1])
+    fb = r.pipeline.framebuffer
+    stats = [(name, s.triangles_set_up, s.depth_passed, s.fragments) for name, s in r.last_stats]
+    return image, fb.depth.copy(), fb.ids & 0xFFFFFFFF, stats
+
+
+def test_a_small_frame_is_the_same_whatever_bands_the_threads_take(small_frame, monkeypatch):
+    # frame.run_frame: the Xenon scene's 24 draws are a small frame; while this thread runs
+    # their stages 1-3 the others clear and run pass 1 of each draw as it is handed over,
+    # and take more bands than this one.  Whatever the split, and the thread count, the
+    # image, the depth, the winning triangle of every pixel and the counts are one thread's.
+    from softxenon.raster import frame, pipeline
+    scene, draws = small_frame
+    total = sum(d.vertices.shape[0] + d.indices.shape[0] for d in draws)
+    assert frame.AHEAD_GEOMETRY_MIN <= total < frame.PARALLEL_GEOMETRY_MIN  # the ahead path
+    events = []
+    real_start, real_stages = frame.Workers.start, pipeline.geometry
+    monkeypatch.setattr(frame.Workers, "start", lambda self, *a: events.append("start") or real_start(self, *a))
+    monkeypatch.setattr(pipeline, "geometry", lambda *a, **k: events.append("stages 1-3") or real_stages(*a, **k))
+    one = _frame_of(small_frame, 1)
+    assert "start" not in events
+    for threads, lead in ((2, 0), (2, 5), (2, 15), (3, 0), (3, 9)):
+        events.clear()
+        got = _frame_of(small_frame, threads, lead, monkeypatch)
+        # the other threads started once, before the first draw's stages 1-3
+        assert events[:threads] == ["start"] * (threads - 1) + ["stages 1-3"] and events.count("start") == threads - 1
+        assert all(np.array_equal(a, b) for a, b in zip(got[:3], one[:3])), (threads, lead)
+        assert got[3] == one[3] and sum(s[3] for s in one[3]) > 10_000
+    waited = []  # the path on which the threads wait for stages 1-3 (geometry_of first)
+    real_geometry = frame.geometry_of
+    monkeypatch.setattr(frame, "geometry_of", lambda *a: waited.append(1) or real_geometry(*a))
+    got = _frame_of(small_frame, 2, overlap=False)  # as the viewer draws: the threads wait
+    assert waited and all(np.array_equal(a, b) for a, b in zip(got[:3], one[:3])) and got[3] == one[3]
+    assert (one[0] != one[0][0, 0]).any()
+
+
+def test_an_error_in_a_small_frames_stages_1_3_lets_the_threads_finish(small_frame, monkeypatch):
+    # the other threads have started on their bands when stage 3 of a draw fails: they end
+    # their frame with the draws handed over so far, the error reaches the caller, and the
+    # next frame is whole
+    from softxenon.raster import pipeline
+    from softxenon.render import Renderer
+    one = _frame_of(small_frame, 1)
+    real = pipeline.setup_stage
+    calls = []
+
+    def failing(d, width, height):
+        calls.append(d)
+        if len(calls) == 5:
+            raise RuntimeError("stage 3 failed")
+        return real(d, width, height)
+    r = Renderer()
+    r.pipeline = Pipeline(160, 128, threads=2)
+    monkeypatch.setattr(pipeline, "setup_stage", failing)
+    with pytest.raises(RuntimeError, match="stage 3 failed"):
+        r.render(*small_frame[:1], draws=small_frame[1])
+    monkeypatch.setattr(pipeline, "setup_stage", real)
+    assert np.array_equal(r.render(*small_frame[:1], draws=small_frame[1]), one[0])

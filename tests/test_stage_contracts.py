@@ -25,12 +25,12 @@ def fields(struct) -> dict:
 def _frame_draws(monkeypatch):
     """The Xenon scene's draws as they reach the rasterizer."""
     seen = []
-    real = frame.rasterize_frame
+    real = frame.FrameBands.add
 
-    def spy(draws, *args, **kwargs):
-        seen.extend(draws)
-        return real(draws, *args, **kwargs)
-    monkeypatch.setattr(frame, "rasterize_frame", spy)
+    def spy(self, d):  # every draw with triangles to rasterize, as stage 3 leaves it
+        seen.append(d)
+        return real(self, d)
+    monkeypatch.setattr(frame.FrameBands, "add", spy)
     scene = load_scene(DEFAULT_SCENE).with_options(size=(160, 120))
     Renderer().render(scene, draws=prepare(scene))
     assert seen

@@ -1,7 +1,9 @@
 """Row bands: how the framebuffer's rows are shared out between threads.
 
-The rows are cut into BANDS bands; thread k of n takes bands k, k + n, k + 2n, ...
-(interleaved, so a thread's share of a picture is spread over all of it).  Every band
+The rows are cut into BANDS bands, and the bands put in an order (``band_at``) in which
+every run is spread over the whole picture: the first half of it is the even bands, the
+second the odd ones.  A thread takes one run of that order (``band_shares``), so its share
+of a picture is spread over all of it, and the shares need not be equal.  Every band
 keeps its triangles in submission order (``bin_triangles``), so the image never depends
 on the number of threads.  Each thread clears its own bands, rasterizes into them and
 reads them back (``clear_bands``, ``bands_to_image``, ``bands_to_bgra``): no two threads
@@ -10,8 +12,8 @@ ever write the same pixel.
 in   the set-up triangles (setup.Triangles: their bounding boxes)
 out  Bins (below)
 
-A thread's ``share`` is (first_band, band_step): it takes bands first_band,
-first_band + band_step, ...
+A thread's ``share`` is (lo, hi): it takes the bands at positions lo <= i < hi of that
+order (``ALL_BANDS`` for all of them).
 """
 
 from typing import NamedTuple
@@ -21,6 +23,7 @@ import numpy as np
 from softxenon.raster.jit import njit, njit_noalias, shader_function
 
 BANDS = 32  # row bands, shared out between threads
+ALL_BANDS = (0, BANDS)  # the share of a thread that takes every band
 EMPTY_EXTENT = (2**31 - 1, 2**31 - 1, -1, -1)  # x0, y0, x1, y1 around no box: the first box sets it
 
 
@@ -37,6 +40,27 @@ def band_layout(height):
     least one band of one row: a zero-height framebuffer has one empty band)."""
     n_bands = max(min(BANDS, height), 1)
     return n_bands, max((height + n_bands - 1) // n_bands, 1)
+
+
+@shader_function
+def band_at(i, n_bands):
+    """The band at position i of the order shares are cut from: with all BANDS (32) bands,
+    i's five bits reversed (positions 0-15 are bands 0, 16, 8, 24, 4, ..., the even ones);
+    with fewer (a framebuffer under 32 rows high), band i."""
+    if n_bands < BANDS:
+        return i
+    return (((i & 1) << 4) | ((i & 2) << 2) | (i & 4) | ((i & 8) >> 2) | ((i & 16) >> 4))
+
+
+def band_shares(threads: int, lead: int = 0) -> list:
+    """The shares of ``threads`` threads: runs of about equal length of the band order,
+    except that the first thread's is ``lead`` positions shorter and the others' longer
+    (it starts late: it runs the frame's stages 1-3 first, frame.run_frame)."""
+    if threads == 1:
+        return [ALL_BANDS]
+    first = max(1, BANDS // threads - lead)
+    cuts = [0] + [first + (BANDS - first) * k // (threads - 1) for k in range(threads)]
+    return list(zip(cuts[:-1], cuts[1:]))
 
 
 @shader_function
@@ -107,11 +131,10 @@ def fill_bins(bbox, lo, hi, band_of, fill, lists):
 @njit(cache=True, nogil=True)
 def clear_bands(rgba, depth, packed, d, share):
     """glClear of a thread's share of the bands, just before pass 1 draws into them."""
-    first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
+    for i in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
         clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d)
 
 
@@ -119,11 +142,10 @@ def clear_bands(rgba, depth, packed, d, share):
 def bands_to_image(rgba, image, share):
     """The read-back (convert_to_image) of a thread's share of the bands into the top-down
     ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
-    first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
+    for i in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
         convert_to_image(rgba[y0:y1], image[height - y1:height - y0])
 
 
@@ -132,11 +154,10 @@ def bands_to_bgra(rgba, out, share):
     """The read-back of a thread's share of the bands as a window holds pixels: top-down
     rows of BGRA8 words (convert_to_bgra), which the viewer's window texture takes as
     they are (softxenon/viewer/window.py)."""
-    first_band, band_step = share
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
-    for band in range(first_band, n_bands, band_step):
-        y0, y1 = band_rows_of(band, band_rows, height)
+    for i in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
         convert_to_bgra(rgba[y0:y1], out[height - y1:height - y0])
 
 

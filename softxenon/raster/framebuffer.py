@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from softxenon.raster.bands import bands_to_bgra, bands_to_image, clear_bands
+from softxenon.raster.bands import ALL_BANDS, bands_to_bgra, bands_to_image, clear_bands
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.jit import shader_function
 from softxenon.raster.texture import unpack_texels
@@ -87,4 +87,4 @@ class Framebuffer:
 
 
 def _all_bands(job):
-    job((0, 1))
+    job(ALL_BANDS)

@@ -20,7 +20,7 @@ The stages around these kernels are in vertex.py (stage 1) and rasterize.py (sta
 
 import numpy as np
 
-from softxenon.raster.bands import band_layout, band_rows_of
+from softxenon.raster.bands import band_at, band_layout, band_rows_of
 from softxenon.raster.conventions import FILTER_MIPMAP
 from softxenon.raster.framebuffer import rgba8
 from softxenon.raster.jit import SHADER_OPTIONS, njit, njit_noalias
@@ -92,7 +92,6 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
     races, and the image is the same whatever the number of threads.  A triangle's pixels
     that it won in pass 1 are queued (queue_rows), their weights and varyings interpolated,
     and every BATCH fragments shade_batch runs the shader and write_colours stores them."""
-    first_band, band_step = share
     starts, lists, bbox, vid, varyings = bins.starts, bins.lists, tris.bbox, tris.vid, tris.varyings
     rgba, ids = fb.rgba, fb.ids
     height, width = rgba.shape[0], rgba.shape[1]
@@ -105,7 +104,8 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
     # kernels the count goes to once more for that type
     queued = np.int64(0)
     shaded = np.int64(0)
-    for band in range(first_band, n_bands, band_step):
+    for i in range(share[0], min(share[1], n_bands)):
+        band = band_at(i, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])  # int64: it goes into a 64-bit tag

@@ -22,7 +22,7 @@ import numpy as np
 
 from softxenon.raster import frame
 from softxenon.raster import program as programs
-from softxenon.raster.bands import (BANDS, EMPTY_EXTENT, Bins, band_layout, band_table, bands_to_bgra,
+from softxenon.raster.bands import (ALL_BANDS, BANDS, EMPTY_EXTENT, Bins, band_layout, band_table, bands_to_bgra,
                                     bands_to_image, bin_triangles, count_bins, fill_bins)
 from softxenon.raster.clip import clip_triangles, vertex_outcodes
 from softxenon.raster.framebuffer import Framebuffer, rgba8
@@ -86,14 +86,15 @@ class Draw:
 
 
 class Pipeline:
-    def __init__(self, width: int, height: int, threads: int | None = None):
+    def __init__(self, width: int, height: int, threads: int | None = None, overlap_geometry: bool = True):
+        """``threads`` and ``overlap_geometry``: frame.Workers."""
         self._fb = Framebuffer(width, height)
         self._pending_clear = None  # clear() waits for the next resolve (see clear)
         self._slots = []            # Buffers, one per queued draw
         self._frame = Buffers()     # per-frame work arrays (the owner marks)
         self._queue = []            # the Draws waiting for resolve()
         self._token = 0
-        self.workers = frame.Workers(threads)
+        self.workers = frame.Workers(threads, overlap_geometry)
 
     @property
     def threads(self) -> int:
@@ -181,7 +182,7 @@ class Pipeline:
         d.triangles = triangle_buffers(1, 1, d.varyings)
         d.bins = Bins(np.zeros(BANDS + 1, np.int64), np.zeros(1, np.int32), np.zeros(4, np.int64))
         d.linked.draw_triangles(d.triangles, d.bins, uniforms, texture, self._fb.planes, d.token,
-                                np.zeros(1, np.uint8), (0, 1))
+                                np.zeros(1, np.uint8), ALL_BANDS)
 
     # --- the frame machinery's hooks -------------------------------------------------------
 
@@ -196,14 +197,9 @@ class Pipeline:
     def _resolve(self, image, read_back):
         """resolve(); with ``image`` the threads also read their bands back into it."""
         queue, self._queue, fb = self._queue, [], self._fb
-        frame.geometry_of(queue, self.workers, lambda d, split: geometry(d, self.workers, fb, split))
-        queue = [d for d in queue if d.kept]
-        if queue:
-            frame.rasterize_frame(queue, fb, self.workers, self._frame, self._take_clear(), image, read_back)
-            return
-        self._apply_clear()
-        if image is not None:
-            read_back(fb.rgba, image, (0, 1))
+        if queue or image is not None or self._pending_clear is not None:
+            frame.run_frame(queue, fb, self.workers, self._frame, lambda d, split: geometry(d, self.workers, fb, split),
+                            self._take_clear(), image, read_back)
 
     def _take_clear(self):
         background, self._pending_clear = self._pending_clear, None

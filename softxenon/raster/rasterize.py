@@ -48,7 +48,7 @@ functions, divided by twice the area, are the screen-space barycentrics l0, l1, 
     depth     z = l0 z0 + l1 z1 + l2 z2                  (linear in screen space, as GL)
     varying   a = sum(l_k a_k / w_k) / sum(l_k / w_k)    (perspective-correct)
 
-The rows are split into BANDS bands, interleaved between threads; each band keeps the
+The rows are split into BANDS bands, shared out between threads (bands.py); each band keeps the
 triangles' submission order, so the result never depends on the thread count.
 
 Testing depth before shading is legal because the shaders neither discard nor write
@@ -59,7 +59,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from softxenon.raster.bands import band_layout, band_rows_of
+from softxenon.raster.bands import band_at, band_layout, band_rows_of
 from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, is_top_left
 from softxenon.raster.jit import TARGET, njit, njit_noalias, shader_function
 
@@ -155,14 +155,14 @@ def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
     the passes.  The pixel loop has no branch LLVM cannot turn into a mask, and with AVX2
     runs whole SIMD steps of 4 pixels (whole_steps); with AVX-512, 8 pixels a step, the
     last one masked."""
-    first_band, band_step = share
     vid, bbox, win_xy, win_z, starts, lists = tris.vid, tris.bbox, tris.win_xy, tris.win_z, bins.starts, bins.lists
     depth, ids = fb.depth, fb.ids
     height, width = depth.shape
     n_bands, band_rows = band_layout(height)
     base = token << 32
     won = 0
-    for band in range(first_band, n_bands, band_step):
+    for i in range(share[0], min(share[1], n_bands)):
+        band = band_at(i, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
         y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order

@@ -228,7 +228,9 @@ def run(args) -> int:
 
     events = _Events()
     window = Window(*outline.size, "softxenon", events)
-    renderer = Renderer()
+    # its display thread shows a frame while the next one's stages 1-3 run: the other
+    # core is taken then (docs/performance.md, "Stages 1-3 beside the other threads' bands")
+    renderer = Renderer(overlap_geometry=False)
     shader = None
     try:
         print(f"softxenon: viewer on {window.gl_renderer} (OpenGL {window.gl_version}); press H for help",
