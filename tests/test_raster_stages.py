@@ -697,3 +697,39 @@ def test_an_error_in_a_small_frames_stages_1_3_lets_the_threads_finish(small_fra
         r.render(*small_frame[:1], draws=small_frame[1])
     monkeypatch.setattr(pipeline, "setup_stage", real)
     assert np.array_equal(r.render(*small_frame[:1], draws=small_frame[1]), one[0])
+
+
+def test_a_clear_after_a_smaller_frame_leaves_what_a_whole_clear_leaves():
+    # Framebuffer.clear_box: a clear to the colour of the last one writes only the box
+    # drawn since; what the frame then shows and holds must be a fresh framebuffer's: a
+    # big quad, then a small one (its clear skips the corners), then the small one on a
+    # clear of another colour (a whole clear), and planes written from outside
+    def quad(h):
+        return vertex_array([[-h, -h, 0.5], [h, -h, 0.5], [h, h, 0.5], [-h, h, 0.5]])
+    idx = np.array([0, 1, 2, 0, 2, 3], np.uint32)
+    red, blue = clip_uniforms(colour=(1.0, 0.0, 0.0)), clip_uniforms(colour=(0.0, 0.0, 1.0))
+
+    def fresh(h, colour, background):
+        f = Pipeline(48, 40, threads=2)
+        f.clear(background)
+        f.queue(UNLIT, quad(h), idx, colour, WHITE)
+        return f.image(), f.framebuffer.depth.copy()
+    p = Pipeline(48, 40, threads=2)
+    for h, colour, background in ((0.9, red, (0.1, 0.2, 0.3)), (0.3, blue, (0.1, 0.2, 0.3)),
+                                  (0.2, red, (0.1, 0.2, 0.3)), (0.25, blue, (0.5, 0.5, 0.5)),
+                                  (0.9, red, (0.5, 0.5, 0.5)), (0.1, blue, (0.5, 0.5, 0.5))):
+        p.clear(background)
+        p.queue(UNLIT, quad(h), idx, colour, WHITE)
+        image = p.image()
+        want_image, want_depth = fresh(h, colour, background)
+        assert np.array_equal(image, want_image), (h, background)
+        fb = p._fb  # not the property: reading it through that makes the next clear whole
+        assert np.array_equal(fb.depth, want_depth), (h, background)
+    box = p._fb.clear_box(p._fb._clean[0])  # the last frame's quad, and no more
+    assert 0 < (box[2] - box[0] + 1) * (box[3] - box[1] + 1) < 48 * 40 // 10
+    p.framebuffer.rgba[:] = 0  # written from outside
+    p.framebuffer.depth[:] = 0.0
+    p.clear((0.5, 0.5, 0.5))
+    p.queue(UNLIT, quad(0.1), idx, blue, WHITE)
+    assert np.array_equal(p.image(), fresh(0.1, blue, (0.5, 0.5, 0.5))[0])
+    assert np.array_equal(p._fb.depth, fresh(0.1, blue, (0.5, 0.5, 0.5))[1])

@@ -129,13 +129,18 @@ def fill_bins(bbox, lo, hi, band_of, fill, lists):
 
 
 @njit(cache=True, nogil=True)
-def clear_bands(rgba, depth, packed, d, share):
-    """glClear of a thread's share of the bands, just before pass 1 draws into them."""
+def clear_bands(rgba, depth, packed, d, share, box):
+    """glClear of a thread's share of the bands, just before pass 1 draws into them, in
+    ``box`` = (x0, y0, x1, y1), inclusive (Framebuffer.clear_box: outside it nothing was
+    drawn since the last clear to the same colour)."""
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
+    x0, x1 = max(box[0], 0), min(box[2] + 1, rgba.shape[1])
     for i in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
-        clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d)
+        y0, y1 = max(y0, box[1]), min(y1, box[3] + 1)
+        if y0 < y1 and x0 < x1:
+            clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d, x0, x1)
 
 
 @njit(cache=True, nogil=True)
@@ -163,13 +168,14 @@ def bands_to_bgra(rgba, out, share):
 
 # noalias (the arrays never overlap) and no branches: both loops run 8 values at a time
 @njit_noalias(cache=True, nogil=True)
-def clear_buffers(rgba, depth, packed, d):
+def clear_buffers(rgba, depth, packed, d, x0, x1):
+    """Columns [x0, x1) of every row."""
     for y in range(rgba.shape[0]):
-        row = rgba[y]
-        for x in range(rgba.shape[1]):
+        row = rgba[y, x0:x1]
+        for x in range(row.shape[0]):
             row[x] = packed
-        drow = depth[y]
-        for x in range(depth.shape[1]):
+        drow = depth[y, x0:x1]
+        for x in range(drow.shape[0]):
             drow[x] = d
 
 

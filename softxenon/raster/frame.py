@@ -151,8 +151,10 @@ class FrameBands:
         self._owned_buffer, self._threads = owned_buffer, threads
         self._draws = []
         self._feeds = [queue.SimpleQueue() for _ in range(threads)]  # thread k's draws as they come
-        if background is not None and fb.overdraw is not None:
-            fb.overdraw[:] = 0  # the overdraw view's counts start at the clear
+        if background is not None:
+            self.clear_box = fb.clear_box(background)
+            if fb.overdraw is not None:
+                fb.overdraw[:] = 0  # the overdraw view's counts start at the clear
 
     def add(self, d):
         """A draw through stages 1-3, with triangles to rasterize."""
@@ -172,6 +174,7 @@ class FrameBands:
         rows = self._threads * self.offsets[-1]
         self.owned = self._owned_buffer.get("owned", rows, (), np.uint8)[:rows].reshape(self._threads, -1)
         self.extent = frame_extent(draws)
+        self.fb.drawn(self.extent)
         for feed in self._feeds[1:]:
             feed.put(None)
 
@@ -180,7 +183,7 @@ class FrameBands:
         the depth test and those shaded; then the start and end times."""
         start, fb = time.perf_counter(), self.fb
         if self.background is not None:
-            clear_bands(fb.rgba, fb.depth, self.background, DEPTH_CLEAR, share)
+            clear_bands(fb.rgba, fb.depth, self.background, DEPTH_CLEAR, share, self.clear_box)
         draws = self._draws if k == 0 else iter(self._feeds[k].get, None)  # thread 0 adds them
         won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.token, share, fb.overdraw) for d in draws]
         owned, offsets, token0 = self.owned[k], self.offsets, self.token0

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from softxenon.raster.bands import ALL_BANDS, bands_to_bgra, bands_to_image, clear_bands
+from softxenon.raster.bands import ALL_BANDS, EMPTY_EXTENT, bands_to_bgra, bands_to_image, clear_bands
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.jit import shader_function
 from softxenon.raster.texture import unpack_texels
@@ -57,12 +57,37 @@ class Framebuffer:
         # int32 (H, W) or None: with an array, pass 1 counts each pixel's fragments that pass
         # the depth test, from the clear on (the overdraw view, softxenon/views.py)
         self.overdraw = None
+        # (word, box) once cleared: outside box = (x0, y0, x1, y1), inclusive, every pixel
+        # still holds the clear to the RGBA8 word and depth 1 (clear_box, drawn)
+        self._clean = None
+
+    def clear_box(self, packed) -> np.ndarray:
+        """The box a clear to the RGBA8 word ``packed`` has to write: what was drawn since
+        the last clear if that was to the same word, else the whole framebuffer."""
+        if self._clean is not None and self._clean[0] == packed:
+            box = self._clean[1]
+        else:
+            box = np.array([0, 0, self.width - 1, self.height - 1], dtype=np.int64)
+        self._clean = (packed, np.array(EMPTY_EXTENT, dtype=np.int64))
+        return box
+
+    def drawn(self, extent):
+        """Pixels in ``extent`` = (x0, y0, x1, y1) may have been written since the clear."""
+        if self._clean is not None:
+            box = self._clean[1]
+            box[:2] = np.minimum(box[:2], extent[:2])
+            box[2:] = np.maximum(box[2:], extent[2:])
+
+    def forget_clear(self):
+        """The planes may have been written from outside the pipeline: the next clear is whole."""
+        self._clean = None
 
     def clear(self, packed, in_bands=None):
         """glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT) to the RGBA8 word ``packed``
-        (rgba8 of glClearColor's colour) and depth 1.  ``in_bands``, if given, runs
-        job(share) on each of the pipeline's threads (bands.py)."""
-        (in_bands or _all_bands)(lambda share: clear_bands(self.rgba, self.depth, packed, DEPTH_CLEAR, share))
+        (rgba8 of glClearColor's colour) and depth 1, of what needs it (clear_box).
+        ``in_bands``, if given, runs job(share) on each of the pipeline's threads (bands.py)."""
+        box = self.clear_box(packed)
+        (in_bands or _all_bands)(lambda share: clear_bands(self.rgba, self.depth, packed, DEPTH_CLEAR, share, box))
         if self.overdraw is not None:
             self.overdraw[:] = 0
 

@@ -138,8 +138,10 @@ class Pipeline:
 
     @property
     def framebuffer(self) -> Framebuffer:
-        """The framebuffer, with any clear() still waiting applied."""
+        """The framebuffer, with any clear() still waiting applied.  The caller may write
+        its planes, so the next clear is of all of it (Framebuffer.forget_clear)."""
         self._apply_clear()
+        self._fb.forget_clear()
         return self._fb
 
     def resize(self, width: int, height: int):
@@ -153,7 +155,8 @@ class Pipeline:
         if self._queue:
             self._resolve(out, bands_to_image)
         else:
-            self.framebuffer.to_image(out, self.workers.in_bands)
+            self._apply_clear()
+            self._fb.to_image(out, self.workers.in_bands)
         return out
 
     def image_bgra(self) -> np.ndarray:
@@ -166,7 +169,8 @@ class Pipeline:
         if self._queue:
             self._resolve(out, bands_to_bgra)
         else:
-            self.framebuffer.to_bgra(out, self.workers.in_bands)
+            self._apply_clear()
+            self._fb.to_bgra(out, self.workers.in_bands)
         return out.view(np.uint8).reshape(fb.height, fb.width, 4)  # little-endian: b, g, r, a
 
     def compile(self, program, uniforms, texture):
