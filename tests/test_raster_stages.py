@@ -701,7 +701,8 @@ def test_an_error_in_a_small_frames_stages_1_3_lets_the_threads_finish(small_fra
 
 def test_a_clear_after_a_smaller_frame_leaves_what_a_whole_clear_leaves():
     # Framebuffer.clear_box: a clear to the colour of the last one writes only the box
-    # drawn since; what the frame then shows and holds must be a fresh framebuffer's: a
+    # drawn since, and the read-back fills the rest with that colour without reading it;
+    # what the frame then shows and holds must be a fresh framebuffer's: a
     # big quad, then a small one (its clear skips the corners), then the small one on a
     # clear of another colour (a whole clear), and planes written from outside
     def quad(h):
@@ -709,11 +710,12 @@ def test_a_clear_after_a_smaller_frame_leaves_what_a_whole_clear_leaves():
     idx = np.array([0, 1, 2, 0, 2, 3], np.uint32)
     red, blue = clip_uniforms(colour=(1.0, 0.0, 0.0)), clip_uniforms(colour=(0.0, 0.0, 1.0))
 
-    def fresh(h, colour, background):
+    def fresh(h, colour, background):  # a first clear is whole; the property's read-back too
         f = Pipeline(48, 40, threads=2)
         f.clear(background)
         f.queue(UNLIT, quad(h), idx, colour, WHITE)
-        return f.image(), f.framebuffer.depth.copy()
+        f.resolve()
+        return f.framebuffer.to_image(), f.framebuffer.depth.copy()
     p = Pipeline(48, 40, threads=2)
     for h, colour, background in ((0.9, red, (0.1, 0.2, 0.3)), (0.3, blue, (0.1, 0.2, 0.3)),
                                   (0.2, red, (0.1, 0.2, 0.3)), (0.25, blue, (0.5, 0.5, 0.5)),
@@ -723,6 +725,8 @@ def test_a_clear_after_a_smaller_frame_leaves_what_a_whole_clear_leaves():
         image = p.image()
         want_image, want_depth = fresh(h, colour, background)
         assert np.array_equal(image, want_image), (h, background)
+        # the read-backs write the clear colour outside the box drawn since (clean_region)
+        assert np.array_equal(p.image_bgra()[..., 2::-1], want_image), (h, background)
         fb = p._fb  # not the property: reading it through that makes the next clear whole
         assert np.array_equal(fb.depth, want_depth), (h, background)
     box = p._fb.clear_box(p._fb._clean[0])  # the last frame's quad, and no more

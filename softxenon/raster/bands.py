@@ -144,26 +144,37 @@ def clear_bands(rgba, depth, packed, d, share, box):
 
 
 @njit(cache=True, nogil=True)
-def bands_to_image(rgba, image, share):
+def bands_to_image(rgba, image, share, box, packed):
     """The read-back (convert_to_image) of a thread's share of the bands into the top-down
-    ``image``: band rows [y0, y1) are its rows [h - y1, h - y0)."""
+    ``image``: band rows [y0, y1) are its rows [h - y1, h - y0).  Outside ``box`` = (x0,
+    y0, x1, y1), inclusive, every pixel holds the RGBA8 word ``packed`` (the clear:
+    Framebuffer.clean_region), which is written there without reading the buffer."""
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for i in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
-        convert_to_image(rgba[y0:y1], image[height - y1:height - y0])
+        convert_to_image(rgba[y0:y1], image[height - y1:height - y0], y0, box, packed)
 
 
 @njit(cache=True, nogil=True)
-def bands_to_bgra(rgba, out, share):
+def bands_to_bgra(rgba, out, share, box, packed):
     """The read-back of a thread's share of the bands as a window holds pixels: top-down
     rows of BGRA8 words (convert_to_bgra), which the viewer's window texture takes as
-    they are (softxenon/viewer/window.py)."""
+    they are (softxenon/viewer/window.py); ``box`` and ``packed`` as bands_to_image's."""
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     for i in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
-        convert_to_bgra(rgba[y0:y1], out[height - y1:height - y0])
+        convert_to_bgra(rgba[y0:y1], out[height - y1:height - y0], y0, box, packed)
+
+
+@shader_function
+def row_in_box(y, width, box):
+    """The columns [lo, hi) of row ``y`` inside ``box`` (empty outside its rows)."""
+    if y < box[1] or y > box[3]:
+        return 0, 0
+    lo = min(max(box[0], 0), width)
+    return lo, max(lo, min(box[2] + 1, width))
 
 
 # noalias (the arrays never overlap) and no branches: both loops run 8 values at a time
@@ -180,27 +191,44 @@ def clear_buffers(rgba, depth, packed, d, x0, x1):
 
 
 @njit_noalias(cache=True, nogil=True)
-def convert_to_image(rgba, out):
-    """Bottom-up RGBA8 words -> top-down (rows, W, 3) uint8."""
-    h = rgba.shape[0]
+def convert_to_image(rgba, out, y_first, box, packed):
+    """Bottom-up RGBA8 words (rows y_first, y_first + 1, ... of the framebuffer) -> top-down
+    (rows, W, 3) uint8; outside ``box`` the bytes of ``packed``."""
+    h, width = rgba.shape[0], rgba.shape[1]
+    r, g, b = np.uint8(packed & 255), np.uint8((packed >> 8) & 255), np.uint8((packed >> 16) & 255)
     for y in range(h):
         src = rgba[h - 1 - y]
         dst = out[y].reshape(-1)  # one row as 3 * width bytes, indexed from 0
-        for x in range(src.shape[0]):
+        lo, hi = row_in_box(y_first + h - 1 - y, width, box)
+        for x in range(lo):
+            dst[3 * x], dst[3 * x + 1], dst[3 * x + 2] = r, g, b
+        for x in range(lo, hi):
             p = src[x]
             dst[3 * x] = np.uint8(p & np.uint32(255))
             dst[3 * x + 1] = np.uint8((p >> np.uint32(8)) & np.uint32(255))
             dst[3 * x + 2] = np.uint8((p >> np.uint32(16)) & np.uint32(255))
+        for x in range(hi, width):
+            dst[3 * x], dst[3 * x + 1], dst[3 * x + 2] = r, g, b
+
+
+@shader_function
+def bgra(p):
+    """An RGBA8 word with red and blue swapped: the byte order of an X11 window's pixels."""
+    return (p & np.uint32(0xFF00FF00)) | ((p & np.uint32(0xFF)) << np.uint32(16)) | \
+        ((p >> np.uint32(16)) & np.uint32(0xFF))
 
 
 @njit_noalias(cache=True, nogil=True)
-def convert_to_bgra(rgba, out):
-    """Bottom-up RGBA8 words -> top-down BGRA8 words (red and blue swapped), the byte
-    order of an X11 window's pixels."""
-    h = rgba.shape[0]
+def convert_to_bgra(rgba, out, y_first, box, packed):
+    """Bottom-up RGBA8 words -> top-down BGRA8 words (bgra); outside ``box``, ``packed``'s."""
+    h, width = rgba.shape[0], rgba.shape[1]
+    fill = bgra(np.uint32(packed))
     for y in range(h):
         src, dst = rgba[h - 1 - y], out[y]
-        for x in range(src.shape[0]):
-            p = src[x]
-            dst[x] = (p & np.uint32(0xFF00FF00)) | ((p & np.uint32(0xFF)) << np.uint32(16)) | \
-                ((p >> np.uint32(16)) & np.uint32(0xFF))
+        lo, hi = row_in_box(y_first + h - 1 - y, width, box)
+        for x in range(lo):
+            dst[x] = fill
+        for x in range(lo, hi):
+            dst[x] = bgra(src[x])
+        for x in range(hi, width):
+            dst[x] = fill

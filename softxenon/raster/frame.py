@@ -130,7 +130,8 @@ def run_frame(draws, fb, workers, owned_buffer, geometry, background=None, image
 
 def rasterize_frame(draws, fb, workers, owned_buffer, background=None, image=None, read_back=None):
     """Stage 4 for every draw of the frame, each thread in its own row bands (FrameBands);
-    ``read_back(fb.rgba, image, share)`` reads a thread's bands into ``image`` if given.
+    ``read_back(fb.rgba, image, share, box, word)`` reads a thread's bands into ``image``
+    if given (bands.bands_to_image, with Framebuffer.clean_region).
     Fills each draw's stats.depth_passed and stats.fragments."""
     n = workers.threads if sum(d.kept for d in draws) * 3 > workers.threads else 1  # tiny: one thread
     work = FrameBands(fb, owned_buffer, background, image, read_back, n)
@@ -192,7 +193,7 @@ class FrameBands:
                                           owned[offsets[d.token - token0]:offsets[d.token - token0 + 1]], share)
                   for d in self._draws]
         if self.image is not None:
-            self.read_back(fb.rgba, self.image, share)
+            self.read_back(fb.rgba, self.image, share, *fb.clean_region())
         return won, shaded, start, time.perf_counter()
 
     def count(self, results):

@@ -78,6 +78,13 @@ class Framebuffer:
             box[:2] = np.minimum(box[:2], extent[:2])
             box[2:] = np.maximum(box[2:], extent[2:])
 
+    def clean_region(self):
+        """(box, word): outside box every pixel holds the RGBA8 word (the whole framebuffer
+        and 0 when that is not known).  For the read-back, which writes the word there."""
+        if self._clean is not None:
+            return self._clean[1], self._clean[0]
+        return np.array([0, 0, self.width - 1, self.height - 1], dtype=np.int64), 0
+
     def forget_clear(self):
         """The planes may have been written from outside the pipeline: the next clear is whole."""
         self._clean = None
@@ -102,12 +109,12 @@ class Framebuffer:
     def to_image(self, out: np.ndarray | None = None, in_bands=None) -> np.ndarray:
         """The colour buffer as a top-down (H, W, 3) uint8 image."""
         out = np.empty((self.height, self.width, 3), dtype=np.uint8) if out is None else out
-        (in_bands or _all_bands)(lambda share: bands_to_image(self.rgba, out, share))
+        (in_bands or _all_bands)(lambda share: bands_to_image(self.rgba, out, share, *self.clean_region()))
         return out
 
     def to_bgra(self, out: np.ndarray, in_bands=None) -> np.ndarray:
         """The colour buffer as a window holds it: top-down rows of BGRA8 words, (H, W) uint32."""
-        (in_bands or _all_bands)(lambda share: bands_to_bgra(self.rgba, out, share))
+        (in_bands or _all_bands)(lambda share: bands_to_bgra(self.rgba, out, share, *self.clean_region()))
         return out
 
 
