@@ -705,8 +705,9 @@ def test_a_clear_after_a_smaller_frame_leaves_what_a_whole_clear_leaves():
     # what the frame then shows and holds must be a fresh framebuffer's: a
     # big quad, then a small one (its clear skips the corners), then the small one on a
     # clear of another colour (a whole clear), and planes written from outside
-    def quad(h):
-        return vertex_array([[-h, -h, 0.5], [h, -h, 0.5], [h, h, 0.5], [-h, h, 0.5]])
+    def quad(h):  # off the centre, so that a box flipped or mirrored shows
+        return vertex_array([[-h + 0.1, -h - 0.3, 0.5], [h + 0.1, -h - 0.3, 0.5], [h + 0.1, h - 0.3, 0.5],
+                             [-h + 0.1, h - 0.3, 0.5]])
     idx = np.array([0, 1, 2, 0, 2, 3], np.uint32)
     red, blue = clip_uniforms(colour=(1.0, 0.0, 0.0)), clip_uniforms(colour=(0.0, 0.0, 1.0))
 
