@@ -136,8 +136,8 @@ def clear_bands(rgba, depth, packed, d, share, box):
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
     x0, x1 = max(box[0], 0), min(box[2] + 1, rgba.shape[1])
-    for i in range(share[0], min(share[1], n_bands)):
-        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
+    for pos in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         y0, y1 = max(y0, box[1]), min(y1, box[3] + 1)
         if y0 < y1 and x0 < x1:
             clear_buffers(rgba[y0:y1], depth[y0:y1], packed, d, x0, x1)
@@ -151,8 +151,8 @@ def bands_to_image(rgba, image, share, box, packed):
     Framebuffer.clean_region), which is written there without reading the buffer."""
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
-    for i in range(share[0], min(share[1], n_bands)):
-        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
+    for pos in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         convert_to_image(rgba[y0:y1], image[height - y1:height - y0], y0, box, packed)
 
 
@@ -163,8 +163,8 @@ def bands_to_bgra(rgba, out, share, box, packed):
     they are (softxenon/viewer/window.py); ``box`` and ``packed`` as bands_to_image's."""
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
-    for i in range(share[0], min(share[1], n_bands)):
-        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
+    for pos in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         convert_to_bgra(rgba[y0:y1], out[height - y1:height - y0], y0, box, packed)
 
 

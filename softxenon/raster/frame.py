@@ -251,8 +251,8 @@ def mark_owners(ids, token0, offsets, owned, extent, share):
     n_bands, band_rows = band_layout(height)
     n_tokens = offsets.shape[0] - 1
     x0, x1 = max(extent[0], 0), min(extent[2] + 1, ids.shape[1])
-    for i in range(share[0], min(share[1], n_bands)):
-        y0, y1 = band_rows_of(band_at(i, n_bands), band_rows, height)
+    for pos in range(share[0], min(share[1], n_bands)):
+        y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
             last = -1
             for x in range(x0, x1):

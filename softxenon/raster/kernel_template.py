@@ -104,8 +104,8 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
     # kernels the count goes to once more for that type
     queued = np.int64(0)
     shaded = np.int64(0)
-    for i in range(share[0], min(share[1], n_bands)):
-        band = band_at(i, n_bands)
+    for pos in range(share[0], min(share[1], n_bands)):
+        band = band_at(pos, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])  # int64: it goes into a 64-bit tag

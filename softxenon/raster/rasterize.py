@@ -161,8 +161,8 @@ def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
     n_bands, band_rows = band_layout(height)
     base = token << 32
     won = 0
-    for i in range(share[0], min(share[1], n_bands)):
-        band = band_at(i, n_bands)
+    for pos in range(share[0], min(share[1], n_bands)):
+        band = band_at(pos, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
         y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
