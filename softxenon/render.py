@@ -98,11 +98,16 @@ class Renderer:
         self._queue_frame(scene, program, cull_back, draws)
         return self.pipeline.image_bgra()
 
-    def _queue_frame(self, scene, program, cull_back, draws):
-        width, height = scene.size
+    def sized_pipeline(self, width: int, height: int) -> Pipeline:
+        """The renderer's pipeline, made or resized to width x height first."""
         if self.pipeline is None:
             self.pipeline = Pipeline(width, height, overlap_geometry=self.overlap_geometry)
         self.pipeline.resize(width, height)
+        return self.pipeline
+
+    def _queue_frame(self, scene, program, cull_back, draws):
+        width, height = scene.size
+        self.sized_pipeline(width, height)
         program = program or BUILTIN[scene.shading]
         draws = scenes.prepare(scene, self.resources) if draws is None else draws
         self._make_ready(program, draws)

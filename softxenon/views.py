@@ -84,12 +84,7 @@ class Frame:
     def pipeline(self):
         """The renderer's pipeline, made or resized to the scene's size first (so that a
         framebuffer set up here is the one the frame is drawn into)."""
-        from softxenon.raster.pipeline import Pipeline
-        w, h = self.scene.size
-        if self.renderer.pipeline is None:
-            self.renderer.pipeline = Pipeline(w, h, overlap_geometry=self.renderer.overlap_geometry)
-        self.renderer.pipeline.resize(w, h)
-        return self.renderer.pipeline
+        return self.renderer.sized_pipeline(*self.scene.size)
 
     def shaded(self) -> np.ndarray:
         """The frame, shaded as softxenon render shades it."""

@@ -153,7 +153,7 @@ class FrameBands:
         self._draws = []
         self._feeds = [queue.SimpleQueue() for _ in range(threads)]  # thread k's draws as they come
         if background is not None:
-            self.clear_box = fb.clear_box(background)
+            self.to_clear = fb.clear_box(background)  # the box this frame's clear writes
             if fb.overdraw is not None:
                 fb.overdraw[:] = 0  # the overdraw view's counts start at the clear
 
@@ -184,7 +184,7 @@ class FrameBands:
         the depth test and those shaded; then the start and end times."""
         start, fb = time.perf_counter(), self.fb
         if self.background is not None:
-            clear_bands(fb.rgba, fb.depth, self.background, DEPTH_CLEAR, share, self.clear_box)
+            clear_bands(fb.rgba, fb.depth, self.background, DEPTH_CLEAR, share, self.to_clear)
         draws = self._draws if k == 0 else iter(self._feeds[k].get, None)  # thread 0 adds them
         won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.token, share, fb.overdraw) for d in draws]
         owned, offsets, token0 = self.owned[k], self.offsets, self.token0

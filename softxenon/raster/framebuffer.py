@@ -64,10 +64,7 @@ class Framebuffer:
     def clear_box(self, packed) -> np.ndarray:
         """The box a clear to the RGBA8 word ``packed`` has to write: what was drawn since
         the last clear if that was to the same word, else the whole framebuffer."""
-        if self._clean is not None and self._clean[0] == packed:
-            box = self._clean[1]
-        else:
-            box = np.array([0, 0, self.width - 1, self.height - 1], dtype=np.int64)
+        box = self._clean[1] if self._clean is not None and self._clean[0] == packed else self._whole()
         self._clean = (packed, np.array(EMPTY_EXTENT, dtype=np.int64))
         return box
 
@@ -83,7 +80,11 @@ class Framebuffer:
         and 0 when that is not known).  For the read-back, which writes the word there."""
         if self._clean is not None:
             return self._clean[1], self._clean[0]
-        return np.array([0, 0, self.width - 1, self.height - 1], dtype=np.int64), 0
+        return self._whole(), 0
+
+    def _whole(self) -> np.ndarray:
+        """The box (x0, y0, x1, y1) of the whole framebuffer."""
+        return np.array([0, 0, self.width - 1, self.height - 1], dtype=np.int64)
 
     def forget_clear(self):
         """The planes may have been written from outside the pipeline: the next clear is whole."""
