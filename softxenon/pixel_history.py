@@ -46,7 +46,7 @@ from softxenon.shaders import BUILTIN, GOURAUD, PHONG, UNLIT, make_uniforms
 from softxenon.shaders.glsl import mat3_mul, mat4_mul, normal_of, normalize, position_of
 from softxenon.shaders.lighting import ambient_term, diffuse_term, light_direction, specular_term, view_direction
 
-TOKEN = 1  # the draw token of the one-fragment shading pass (any token will do)
+FIRST_TAG = 1  # the first tag of the one-fragment shading pass's draw (any will do but 0)
 
 
 @dataclass
@@ -183,8 +183,8 @@ def frame_geometry(scene, program, draws, renderer, cull) -> list:
         p = UNLIT if d.unlit else program
         u = make_uniforms(d.model, view, projection, cam.position, scene.light, d.material, d.colour)
         stage = Draw(programs.link(p), u, renderer.texture(d.texture, d.filter), d.vertices, d.indices, cull,
-                     p.floats, TOKEN, Buffers(), DrawStats(vertices=d.vertices.shape[0],
-                                                           triangles_in=d.indices.shape[0] // 3))
+                     p.floats, Buffers(), DrawStats(vertices=d.vertices.shape[0],
+                                                    triangles_in=d.indices.shape[0] // 3))
         if stage.stats.vertices == 0 or stage.stats.triangles_in == 0:
             continue
         vertex_stage(stage, workers)
@@ -386,15 +386,15 @@ def shade_again(g: DrawGeometry, t, px, py, size) -> tuple:
     the triangle's tag, so it shades that one fragment."""
     d, (width, height) = g.stage, size
     planes = Planes(np.zeros((height, width), np.uint32), np.full((height, width), DEPTH_CLEAR, np.float32),
-                    np.zeros((height, width), np.int64))
-    planes.ids[py, px] = (TOKEN << 32) | t
+                    np.zeros((height, width), np.uint32))
+    planes.ids[py, px] = FIRST_TAG + t
     _, band_rows = getattr(band_layout, "py_func", band_layout)(height)  # plain Python: no compile
     starts = np.zeros(BANDS + 1, np.int64)
     starts[py // band_rows + 1:] = 1  # the pixel's band lists the triangle, the others nothing
     bins = Bins(starts, np.array([t], np.int32), np.array([px, py, px, py], np.int64))
     owned = np.zeros(d.kept, np.uint8)
     owned[t] = 1
-    d.linked.draw_triangles(d.triangles, bins, d.uniforms, d.texture, planes, TOKEN, owned, ALL_BANDS)
+    d.linked.draw_triangles(d.triangles, bins, d.uniforms, d.texture, planes, FIRST_TAG, owned, ALL_BANDS)
     word = int(planes.rgba[py, px])
     return word & 255, (word >> 8) & 255, (word >> 16) & 255
 

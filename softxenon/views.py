@@ -11,7 +11,7 @@
 
 Where the pipeline keeps a buffer, the view reads it from the same frame ``softxenon
 render`` makes: the framebuffer's depth (depth), the tags of the visibility pass
-(triangles, wireframe: ``ids``, token << 32 | triangle, rasterize.py), and pass 1's count
+(triangles, wireframe: ``ids``, each triangle's tag, rasterize.py), and pass 1's count
 of depth-test passes (overdraw: rasterize_depth with an ``overdraw`` array, a kernel
 numba compiles only when this view is asked for).  Normals, uv and the level of detail
 are in no buffer: one frame of the debug program's CAPTURE mode (shaders/debug.py) writes
@@ -183,17 +183,17 @@ def triangle_ids(tags, stats) -> np.ndarray:
     the framebuffer keeps it), from the frame's DrawStats in draw order: draw k's set-up
     triangle t is number sum(triangles_set_up of the draws before) + t.  -1 where no draw
     of the frame won the pixel (an older frame's tag, or none)."""
-    tokens = np.array([s.token for s in stats], np.int64)
-    first = np.zeros(len(stats) + 1, np.int64)
-    np.cumsum([s.triangles_set_up for s in stats], out=first[1:])
+    drawn = [s for s in stats if s.triangles_set_up]
     out = np.full(tags.shape, -1, np.int32)
-    if not len(stats):
+    if not drawn:
         return out
-    if not np.array_equal(tokens, tokens[0] + np.arange(len(stats))):  # queued one after the other
-        raise ValueError("the frame's draws do not have consecutive tokens")
-    k = (tags >> 32) - tokens[0]
-    ours = (k >= 0) & (k < len(stats))
-    out[ours] = first[k[ours]] + (tags[ours] & 0xFFFFFFFF)
+    first = drawn[0].first_tag  # the frame numbers its triangles on from there, draw after draw
+    ends = first + np.cumsum([s.triangles_set_up for s in drawn])
+    if [s.first_tag for s in drawn[1:]] != ends[:-1].tolist():
+        raise ValueError("the draws are not of one frame")
+    k = tags.astype(np.int64) - first
+    ours = (k >= 0) & (k < ends[-1] - first)
+    out[ours] = k[ours]
     return out
 
 

@@ -127,7 +127,8 @@ def xenon_frames():
         draws = prepare(scene, renderer.resources)
         image = renderer.render(scene, draws=draws)
         fb = renderer.pipeline.framebuffer
-        frames[shading] = scene, renderer, draws, image, fb.depth.copy(), fb.ids.copy()
+        first_tags = [s.first_tag for _, s in renderer.last_stats]
+        frames[shading] = scene, renderer, draws, image, fb.depth.copy(), fb.ids.copy(), first_tags
     return frames
 
 
@@ -142,7 +143,7 @@ def test_the_history_matches_the_image_and_the_framebuffer(xenon_frames, shading
     """On 130 pixels of the Xenon scene: the winner's colour is the image's pixel exactly,
     its depth is the depth buffer's and its triangle the one whose tag the pixel holds;
     the lighting terms give the pixel within 1 level."""
-    scene, renderer, draws, image, depth, ids = xenon_frames[shading]
+    scene, renderer, draws, image, depth, ids, first_tags = xenon_frames[shading]
     counts = []
     for x, y in xenon_pixels():
         h = pixel_history(scene, x, y, renderer=renderer, draws=draws, image=image, reference=False)
@@ -155,7 +156,7 @@ def test_the_history_matches_the_image_and_the_framebuffer(xenon_frames, shading
         last = passed[-1]
         assert h.winner.colour == h.image_colour == tuple(image[y, x]), (x, y)
         assert np.float32(last.depth) == depth[row, x], (x, y)
-        assert (int(ids[row, x]) & 0xFFFFFFFF) == last.setup, (x, y)
+        assert int(ids[row, x]) == first_tags[last.draw] + last.setup, (x, y)
         assert h.terms_colour is not None
         assert np.abs(np.subtract(h.terms_colour, h.image_colour)).max() <= 1, (x, y, h.terms_colour)
         assert abs(sum(last.barycentrics) - 1.0) < 1e-5
@@ -256,7 +257,7 @@ def test_every_pixel_of_random_triangles_matches_the_pipeline(seed, cull):
                 assert tag == 0, (x, y)
                 continue
             last = passed[-1]
-            assert (tag >> 32, tag & 0xFFFFFFFF) == (last.draw + 1, last.setup), (x, y)
+            assert tag == renderer.last_stats[last.draw][1].first_tag + last.setup, (x, y)
             assert np.float32(last.depth) == fb.depth[29 - y, x], (x, y)
             assert h.winner.colour == h.image_colour, (x, y)
             assert np.abs(np.subtract(h.terms_colour, h.image_colour)).max() <= 1, (x, y)

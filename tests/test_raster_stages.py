@@ -430,12 +430,12 @@ def test_the_queue_keeps_room_for_whole_fragments_however_full_it_gets():
     # the last queued fragment still end inside the queue's arrays
     from softxenon.raster.rasterize import BATCH, fragment_queue, queue_rows, whole_fragments
     from softxenon.raster.setup import Triangles
-    w, h, tag = 37, 30, 7  # w odd: rows of w fragments end anywhere in a step
+    w, h, tag = 37, 30, np.uint32(7)  # w odd: rows of w fragments end anywhere in a step
     s = 256  # window coordinates in 1/256 pixel: a triangle over the whole w x h box
     tris = Triangles(1, np.array([[0, 1, 2]], np.int32), np.array([[0, 0, w - 1, h - 1]], np.int32),
                      np.array([[-2 * w * s, -s], [4 * w * s, -s], [-2 * w * s, 4 * h * s]], np.int32),
                      np.zeros(3), np.ones(3), np.zeros((3, 2), np.float32))
-    ids = np.full((h, w), tag, np.int64)
+    ids = np.full((h, w), tag, np.uint32)
     q = fragment_queue(2, BATCH + w)
     size = q.at_x.shape[0]
     for start in range(BATCH - 2 * w, size + 1):
@@ -555,7 +555,7 @@ def test_a_big_draw_clipped_and_set_up_in_parts_is_the_one_thread_draw(monkeypat
             fb, slot = p.framebuffer, p._slots[0]._arrays  # the draw's work arrays: its bins
             starts = slot["starts"].copy()
             bins = (starts, slot["lists"][:starts[-1]].copy(), slot["bbox"][:stats.triangles_set_up].copy())
-            results.append((threads, cull, image, fb.depth.copy(), fb.ids & 0xFFFFFFFF,
+            results.append((threads, cull, image, fb.depth.copy(), fb.ids.copy(),
                             (stats.triangles_clipped, stats.triangles_set_up, stats.depth_passed, stats.fragments),
                             bins))
     for threads, cull, image, depth, ids, counts, bins in results[2:]:
@@ -642,7 +642,7 @@ def _frame_of(small_frame, threads, lead=None, monkeypatch=None, overlap=True):
     image = r.render(*small_frame[:1], draws=small_frame[1])
     fb = r.pipeline.framebuffer
     stats = [(name, s.triangles_set_up, s.depth_passed, s.fragments) for name, s in r.last_stats]
-    return image, fb.depth.copy(), fb.ids & 0xFFFFFFFF, stats
+    return image, fb.depth.copy(), fb.ids.copy(), stats
 
 
 def test_a_small_frame_is_the_same_whatever_bands_the_threads_take(small_frame, monkeypatch):
@@ -738,3 +738,36 @@ def test_a_clear_after_a_smaller_frame_leaves_what_a_whole_clear_leaves():
     p.queue(UNLIT, quad(0.1), idx, blue, WHITE)
     assert np.array_equal(p.image(), fresh(0.1, blue, (0.5, 0.5, 0.5))[0])
     assert np.array_equal(p._fb.depth, fresh(0.1, blue, (0.5, 0.5, 0.5))[1])
+
+
+def test_the_tags_go_on_from_frame_to_frame_and_start_again_with_the_ids_zeroed():
+    # Framebuffer.frame_tags: a frame numbers its triangles on from the last frame's, so
+    # that a pixel an older frame left never holds a new triangle's tag; past TAGS_RESTART
+    # the ids are zeroed and the tags start at 1.  A big quad, then a lone triangle,
+    # whose box has corners the quad's tags still hold (were the tags to start at 1 each
+    # frame, pass 2 would shade those corners)
+    from softxenon.raster.framebuffer import TAGS_RESTART
+
+    def corners(h):
+        return vertex_array([[-h, -h, 0.5], [h, -h, 0.5], [h, h, 0.5], [-h, h, 0.5]])
+    quad, triangle = np.array([0, 1, 2, 0, 2, 3], np.uint32), np.array([0, 1, 2], np.uint32)
+    red, blue = clip_uniforms(colour=(1.0, 0.0, 0.0)), clip_uniforms(colour=(0.0, 0.0, 1.0))
+
+    def frame(p, h, indices, colour):
+        p.clear((0.1, 0.2, 0.3))
+        stats = p.queue(UNLIT, corners(h), indices, colour, WHITE)
+        return p.image(), stats.first_tag
+    want_quad, want_triangle = frame(Pipeline(48, 40), 0.9, quad, red)[0], frame(Pipeline(48, 40), 0.5, triangle, blue)[0]
+    p = Pipeline(48, 40, threads=2)
+    for start in (1, TAGS_RESTART - 1):
+        p._fb.next_tag = start
+        image, first = frame(p, 0.9, quad, red)
+        assert first == start and np.array_equal(image, want_quad)
+        assert set(np.unique(p._fb.ids).tolist()) == {0, start, start + 1}  # 0: no triangle
+        image, first = frame(p, 0.5, triangle, blue)
+        assert np.array_equal(image, want_triangle)
+        ids = p._fb.ids
+        if start == 1:  # on from the quad's tags, which the triangle's box still holds
+            assert first == 3 and set(np.unique(ids).tolist()) == {0, 1, 2, 3}
+        else:  # past TAGS_RESTART: zeroed, and from 1 again
+            assert first == 1 and set(np.unique(ids).tolist()) == {0, 1}

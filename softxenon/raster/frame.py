@@ -41,6 +41,7 @@ PARALLEL_GEOMETRY_MIN = 200_000
 # and from this many, the other threads start on their bands meanwhile (run_frame); below
 # it a thread's start costs the calling thread more than the overlap gives
 AHEAD_GEOMETRY_MIN = 16_384
+TAG_LIMIT = (1 << 32) - 1  # tags are uint32 (framebuffer.Framebuffer.frame_tags)
 
 
 class Workers:
@@ -152,28 +153,30 @@ class FrameBands:
         self._owned_buffer, self._threads = owned_buffer, threads
         self._draws = []
         self._feeds = [queue.SimpleQueue() for _ in range(threads)]  # thread k's draws as they come
+        self.first_tag = self._next_tag = fb.frame_tags()  # the frame's triangles' tags start here
         if background is not None:
             self.to_clear = fb.clear_box(background)  # the box this frame's clear writes
             if fb.overdraw is not None:
                 fb.overdraw[:] = 0  # the overdraw view's counts start at the clear
 
     def add(self, d):
-        """A draw through stages 1-3, with triangles to rasterize."""
+        """A draw through stages 1-3, with triangles to rasterize: its triangles get the
+        next d.kept tags."""
+        d.first_tag = d.stats.first_tag = self._next_tag
+        self._next_tag += d.kept
+        if self._next_tag > TAG_LIMIT:
+            raise RuntimeError("more than 2**31 triangles in one frame")
         self._draws.append(d)
         for feed in self._feeds[1:]:
             feed.put(d)
 
     def close(self):
         """Every draw is in: the owner marks' layout, then the threads may go past pass 1."""
-        draws = self._draws
-        token0 = draws[0].token if draws else 0
-        # owned[thread, offsets[k - token0] + t]: triangle t of the draw with token k owns a pixel
-        offsets = np.zeros(draws[-1].token - token0 + 2 if draws else 1, dtype=np.int64)
-        for d in draws:
-            offsets[d.token - token0 + 1] = d.kept
-        self.token0, self.offsets = token0, np.cumsum(offsets)
-        rows = self._threads * self.offsets[-1]
-        self.owned = self._owned_buffer.get("owned", rows, (), np.uint8)[:rows].reshape(self._threads, -1)
+        draws, tags = self._draws, self._next_tag - self.first_tag
+        self.fb.next_tag = self._next_tag
+        # owned[thread, tag - first_tag]: the triangle with that tag owns a pixel of the thread's bands
+        rows = self._threads * tags
+        self.owned = self._owned_buffer.get("owned", rows, (), np.uint8)[:rows].reshape(self._threads, tags)
         self.extent = frame_extent(draws)
         self.fb.drawn(self.extent)
         for feed in self._feeds[1:]:
@@ -186,11 +189,11 @@ class FrameBands:
         if self.background is not None:
             clear_bands(fb.rgba, fb.depth, self.background, DEPTH_CLEAR, share, self.to_clear)
         draws = self._draws if k == 0 else iter(self._feeds[k].get, None)  # thread 0 adds them
-        won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.token, share, fb.overdraw) for d in draws]
-        owned, offsets, token0 = self.owned[k], self.offsets, self.token0
-        mark_owners(fb.ids, token0, offsets, owned, self.extent, share)
-        shaded = [d.linked.draw_triangles(d.triangles, d.bins, d.uniforms, d.texture, fb.planes, d.token,
-                                          owned[offsets[d.token - token0]:offsets[d.token - token0 + 1]], share)
+        won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.first_tag, share, fb.overdraw) for d in draws]
+        owned, first = self.owned[k], self.first_tag
+        mark_owners(fb.ids, first, owned, self.extent, share)
+        shaded = [d.linked.draw_triangles(d.triangles, d.bins, d.uniforms, d.texture, fb.planes, d.first_tag,
+                                          owned[d.first_tag - first:d.first_tag - first + d.kept], share)
                   for d in self._draws]
         if self.image is not None:
             self.read_back(fb.rgba, self.image, share, *fb.clean_region())
@@ -239,27 +242,26 @@ def geometry_of(draws, workers, geometry):
 
 
 @njit(cache=True, nogil=True)
-def mark_owners(ids, token0, offsets, owned, extent, share):
-    """Between the passes: owned[offsets[k - token0] + t] = 1 for every triangle t of the
-    draw with token k that owns a pixel in a thread's share of the bands
-    (tags of older frames have smaller tokens and are ignored).  Only the pixels inside
+def mark_owners(ids, first_tag, owned, extent, share):
+    """Between the passes: owned[tag - first_tag] = 1 for every tag of this frame's
+    triangles (first_tag on, one per entry of ``owned``) that a pixel of a thread's share
+    of the bands holds; older frames' tags are smaller and ignored.  Only the pixels inside
     ``extent`` = (x0, y0, x1, y1), the box around the frame's triangles, can hold one of
     this frame's tags: the rest is not read.  Clears ``owned`` first: the pipeline reuses
     it from frame to frame."""
     owned[:] = 0
     height = ids.shape[0]
     n_bands, band_rows = band_layout(height)
-    n_tokens = offsets.shape[0] - 1
     x0, x1 = max(extent[0], 0), min(extent[2] + 1, ids.shape[1])
     for pos in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
-            last = -1
+            last = np.uint32(0)  # no triangle's tag
             for x in range(x0, x1):
                 tag = ids[y, x]
                 if tag == last:  # runs of one triangle's pixels: marked once
                     continue
                 last = tag
-                k = (tag >> 32) - token0
-                if 0 <= k < n_tokens:
-                    owned[offsets[k] + (tag & 0xFFFFFFFF)] = 1
+                k = np.int64(tag) - first_tag
+                if 0 <= k < owned.shape[0]:
+                    owned[k] = 1

@@ -38,11 +38,14 @@ def rgba8(r, g, b):
     return unorm8(r) | (unorm8(g) << np.uint32(8)) | (unorm8(b) << np.uint32(16)) | np.uint32(0xFF000000)
 
 
+TAGS_RESTART = 1 << 31  # Framebuffer.frame_tags: the ids are uint32
+
+
 class Planes(NamedTuple):
     """The framebuffer's planes, as the raster kernels take them (one argument)."""
     rgba: np.ndarray        # uint32 (H, W): RGBA8, see above; row 0 is the bottom row
     depth: np.ndarray       # float32 (H, W): window depth, tested with LESS
-    ids: np.ndarray         # int64 (H, W): the tag of the triangle that won the pixel (rasterize.py)
+    ids: np.ndarray         # uint32 (H, W): the tag of the triangle that won the pixel (rasterize.py)
 
 
 class Framebuffer:
@@ -50,16 +53,26 @@ class Framebuffer:
         self.width, self.height = int(width), int(height)
         self.rgba = np.zeros((self.height, self.width), dtype=np.uint32)  # RGBA8, see above
         self.depth = np.full((self.height, self.width), DEPTH_CLEAR, dtype=np.float32)
-        # which triangle of which draw won each pixel's depth test (see rasterize.py);
-        # tags only grow, so an old frame's tag never matches and this needs no clearing
-        self.ids = np.zeros((self.height, self.width), dtype=np.int64)
+        # which triangle won each pixel's depth test: its tag (see rasterize.py), 0 for none;
+        # tags only grow (frame_tags), so an old frame's never matches: no clearing
+        self.ids = np.zeros((self.height, self.width), dtype=np.uint32)
         self.planes = Planes(self.rgba, self.depth, self.ids)
+        self.next_tag = 1  # the first tag the next frame gives out
         # int32 (H, W) or None: with an array, pass 1 counts each pixel's fragments that pass
         # the depth test, from the clear on (the overdraw view, softxenon/views.py)
         self.overdraw = None
         # (word, box) once cleared: outside box = (x0, y0, x1, y1), inclusive, every pixel
         # still holds the clear to the RGBA8 word and depth 1 (clear_box, drawn)
         self._clean = None
+
+    def frame_tags(self) -> int:
+        """The first tag of a new frame's triangles (they are numbered on from it, draw
+        after draw).  Past TAGS_RESTART the ids buffer is zeroed and the tags start at 1
+        again: a frame, far smaller than the 2**31 tags left, never runs out."""
+        if self.next_tag >= TAGS_RESTART:
+            self.ids[:] = 0
+            self.next_tag = 1
+        return self.next_tag
 
     def clear_box(self, packed) -> np.ndarray:
         """The box a clear to the RGBA8 word ``packed`` has to write: what was drawn since

@@ -86,7 +86,7 @@ def shade_batch(frag, duvs, n, u, tex, out):
 
 
 @njit_noalias(cache=True, nogil=True)
-def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
+def draw_triangles(tris, bins, u, tex, fb, first_tag, owned, share):
     """Pass 2, shading, of the draw's triangles in a thread's share of the bands.  Each
     band walks its triangles in submission order and owns its rows' pixels: no write
     races, and the image is the same whatever the number of threads.  A triangle's pixels
@@ -108,7 +108,7 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
         band = band_at(pos, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
-            t = int(lists[j])  # int64: it goes into a 64-bit tag
+            t = int(lists[j])
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_end - 1)
             if py0 > py1 or not owned[t]:  # owned: it won a pixel of these bands (mark_owners)
@@ -116,7 +116,7 @@ def draw_triangles(tris, bins, u, tex, fb, token, owned, share):
             py = py0
             while py <= py1:  # more than one pass only when the queue fills up
                 first = queued
-                py, queued = queue_rows(tris, t, py, py1, (token << 32) | t, ids, q, queued)
+                py, queued = queue_rows(tris, t, py, py1, np.uint32(first_tag + t), ids, q, queued)
                 end = whole_fragments(first, queued)  # whole SIMD steps, past the queued ones
                 interpolate_fragments(tris, t, first, end, q, mipmapped)
                 interpolate_varyings(weights, varyings, vid[t, 0], vid[t, 1], vid[t, 2], frag,

@@ -41,7 +41,7 @@ class DrawStats:
     triangles_set_up: int = 0   # triangles reaching the rasterizer
     depth_passed: int = 0       # fragments that passed the depth test when drawn
     fragments: int = 0          # fragments shaded: the pixels this draw owns at the end
-    token: int = 0              # the draw's number: its triangles' tags are token << 32 | t
+    first_tag: int = 0          # its triangle t's tag is first_tag + t (frame.FrameBands.add)
 
 
 class Buffers:
@@ -71,7 +71,6 @@ class Draw:
     indices: np.ndarray         # int (3T,)
     cull: int
     n_varyings: int             # the program's varying floats per vertex
-    token: int                  # numbers the draws: a triangle's tag is token << 32 | index
     buffers: Buffers
     stats: DrawStats
     clip: np.ndarray = None     # 1. vertex: clip-space positions and varyings per vertex
@@ -79,6 +78,7 @@ class Draw:
     tris: np.ndarray = None     # 2. clip: the triangles' vertex indices
     triangles: Triangles = None  # 3. setup: what the rasterizer reads
     bins: Bins = None           #    and each row band's list of them
+    first_tag: int = 0          # 4. rasterize: triangle t's tag is first_tag + t (frame.FrameBands.add)
 
     @property
     def kept(self) -> int:
@@ -93,7 +93,6 @@ class Pipeline:
         self._slots = []            # Buffers, one per queued draw
         self._frame = Buffers()     # per-frame work arrays (the owner marks)
         self._queue = []            # the Draws waiting for resolve()
-        self._token = 0
         self.workers = frame.Workers(threads, overlap_geometry)
 
     @property
@@ -185,7 +184,7 @@ class Pipeline:
         d.linked.run_vertex_shader(d.vertices, uniforms, d.clip, d.varyings)
         d.triangles = triangle_buffers(1, 1, d.varyings)
         d.bins = Bins(np.zeros(BANDS + 1, np.int64), np.zeros(1, np.int32), np.zeros(4, np.int64))
-        d.linked.draw_triangles(d.triangles, d.bins, uniforms, texture, self._fb.planes, d.token,
+        d.linked.draw_triangles(d.triangles, d.bins, uniforms, texture, self._fb.planes, d.first_tag,
                                 np.zeros(1, np.uint8), ALL_BANDS)
 
     # --- the frame machinery's hooks -------------------------------------------------------
@@ -193,9 +192,8 @@ class Pipeline:
     def _new_draw(self, program, vertices, indices, uniforms, texture, cull) -> Draw:
         if len(self._slots) <= len(self._queue):
             self._slots.append(Buffers())
-        self._token += 1
-        stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3, token=self._token)
-        return Draw(programs.link(program), uniforms, texture, vertices, indices, cull, program.floats, self._token,
+        stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3)
+        return Draw(programs.link(program), uniforms, texture, vertices, indices, cull, program.floats,
                     self._slots[len(self._queue)], stats)
 
     def _resolve(self, image, read_back):

@@ -5,8 +5,10 @@ writes to the framebuffer.
 It runs in two passes over each draw's triangles, so that no hidden fragment is shaded:
 
 1. ``rasterize_depth`` (visibility): coverage and the depth test only.  A pixel that a
-   fragment wins keeps its depth and the *tag* of the triangle that drew it
-   (``draw_token << 32 | triangle``) in the framebuffer's ``ids`` buffer.
+   fragment wins keeps its depth and the *tag* of the triangle that drew it in the
+   framebuffer's ``ids`` buffer: a uint32, the draw's ``first_tag`` plus the triangle's
+   number, the frame's triangles numbered on from those of the frames before
+   (Framebuffer.frame_tags), so an old frame's tag never matches.
 2. ``draw_triangles`` (shading, in kernel_template.py: it runs the program's fragment
    shader): walks the same triangles again, skipping those that own no pixel
    (``mark_owners`` runs between the passes), lists the pixels whose tag is the
@@ -149,7 +151,7 @@ def whole_steps(x_lo, x_hi, width, step):
 
 
 @njit_noalias(cache=True, nogil=True, error_model="numpy")
-def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
+def rasterize_depth(tris, bins, fb, first_tag, share, overdraw=None):
     """Pass 1: coverage (edge functions, fill rule) and the depth test of the draw's set-up
     triangles (binned in ``bins``) in a thread's share of the bands; with ``overdraw``, counts
     the passes.  The pixel loop has no branch LLVM cannot turn into a mask, and with AVX2
@@ -159,14 +161,13 @@ def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
     depth, ids = fb.depth, fb.ids
     height, width = depth.shape
     n_bands, band_rows = band_layout(height)
-    base = token << 32
     won = 0
     for pos in range(share[0], min(share[1], n_bands)):
         band = band_at(pos, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
         y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
-            t = int(lists[j])  # int64: it goes into a 64-bit tag
+            t = int(lists[j])
             py0 = max(bbox[t, 1], y_lo)
             py1 = min(bbox[t, 3], y_hi)
             if py0 > py1:
@@ -178,7 +179,7 @@ def rasterize_depth(tris, bins, fb, token, share, overdraw=None):
             # the fill rule folded in: inside when all three are >= 0
             row0, row1, row2 = row0 + bias0, row1 + bias1, row2 + bias2
             z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
-            tag = base | t
+            tag = np.uint32(first_tag + t)
             step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
             # the pixel loop takes the edge functions in float64: exact (integers below
             # 2**53, see conventions.GUARD_BAND), and a float multiply is one instruction

@@ -227,7 +227,7 @@ CAPTIONS = {
         "Buffer view: triangles",
         ("softxenon/views.py: triangles_view", "softxenon/views.py: triangle_ids"),
         """softxenon render --view triangles: the triangle that owns each pixel, one colour each,
-        read from the tags pass 1 leaves in the ids buffer (draw << 32 | triangle): {owners}
+        read from the tags pass 1 leaves in the ids buffer (one per triangle of the frame): {owners}
         triangles own a pixel, of {set_up} set up.  --raw writes the frame's triangle numbers, -1
         where none."""),
 
