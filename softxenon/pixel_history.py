@@ -323,9 +323,8 @@ def fragment_at(tris, t, px, py):
     z0, z1, z2 = (float(tris.win_z[i]) for i in vid)
     c0, c1 = (z0 - z2) * inv_area, (z1 - z2) * inv_area
     zs = float(a[0] * SUBPIXEL) * c0 + float(a[1] * SUBPIXEL) * c1
-    e_lo = edges(bx0 + lo, py)
-    zr = z2 + float(e_lo[0]) * c0 + float(e_lo[1]) * c1
-    z = np.float32(zr + zs * (px - bx0 - lo))
+    zr = z2 + float(start[0]) * c0 + float(start[1]) * c1  # at the box's left
+    z = np.float32(zr + zs * (px - bx0))
     planes = perspective_planes(tris, t)
     dx, dy = np.float32(px - bx0), np.float32(py - int(tris.bbox[t, 1]))
     q = [c + x * dx + y * dy for c, x, y in planes]

@@ -757,7 +757,8 @@ def test_the_tags_go_on_from_frame_to_frame_and_start_again_with_the_ids_zeroed(
         p.clear((0.1, 0.2, 0.3))
         stats = p.queue(UNLIT, corners(h), indices, colour, WHITE)
         return p.image(), stats.first_tag
-    want_quad, want_triangle = frame(Pipeline(48, 40), 0.9, quad, red)[0], frame(Pipeline(48, 40), 0.5, triangle, blue)[0]
+    want_quad = frame(Pipeline(48, 40), 0.9, quad, red)[0]
+    want_triangle = frame(Pipeline(48, 40), 0.5, triangle, blue)[0]
     p = Pipeline(48, 40, threads=2)
     for start in (1, TAGS_RESTART - 1):
         p._fb.next_tag = start
@@ -771,3 +772,67 @@ def test_the_tags_go_on_from_frame_to_frame_and_start_again_with_the_ids_zeroed(
             assert first == 3 and set(np.unique(ids).tolist()) == {0, 1, 2, 3}
         else:  # past TAGS_RESTART: zeroed, and from 1 again
             assert first == 1 and set(np.unique(ids).tolist()) == {0, 1}
+
+
+def _walk_each_way(win_xy, win_z, size):
+    """One triangle (window coordinates in 1/256 pixel, counter-clockwise) through each of
+    pass 1's row walkers alone, over the whole framebuffer as its box: {name: (ids, depth)}."""
+    from softxenon.raster import rasterize
+    from softxenon.raster.framebuffer import Planes
+    from softxenon.raster.setup import Triangles
+    w, h = size
+    tris = Triangles(1, np.array([[0, 1, 2]], np.int32), np.array([[0, 0, w - 1, h - 1]], np.int32),
+                     np.array(win_xy, np.int32), np.array(win_z, np.float64), np.ones(3),
+                     np.zeros((3, 2), np.float32))
+    args = rasterize.walk_setup(tris, 0, 0, h - 1)
+    out = {}
+    for walk in (rasterize.walk_narrow, rasterize.walk_edges32, rasterize.walk_spans):
+        fb = Planes(np.zeros((h, w), np.uint32), np.ones((h, w), np.float32), np.zeros((h, w), np.uint32))
+        won = walk(fb, None, np.uint32(1), *args)
+        assert won == np.count_nonzero(fb.ids), walk.__name__
+        out[walk.__name__] = fb.ids.copy(), fb.depth.copy()
+    return out, args
+
+
+def _exact_coverage(win_xy, size):
+    """The pixel centres inside the triangle by the fill rule, in Python integers."""
+    from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, is_top_left
+    w, h = size
+    inside = np.ones((h, w), bool)
+    cy, cx = np.mgrid[0:h, 0:w].astype(object) * SUBPIXEL + HALF_PIXEL
+    for k in range(3):
+        (x1, y1), (x2, y2) = win_xy[(k + 1) % 3], win_xy[(k + 2) % 3]
+        a, b = y1 - y2, x2 - x1
+        e = a * (cx - x1) + b * (cy - y1)
+        inside &= (e > 0) | ((e == 0) & bool(is_top_left(b, -a)))
+    return inside.astype(bool)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(-48, 48 * 20), st.integers(-48, 40 * 20)), min_size=3, max_size=3,
+                unique=True), st.booleans())
+def test_the_row_walkers_find_the_same_pixels_as_the_edge_functions(corners, far):
+    # rasterize_depth walks a triangle's rows one of three ways by its size; each of them
+    # alone on one triangle: the pixels are exactly the centres the edge functions and the
+    # fill rule put inside (vertices on a 1/20-pixel grid: many centres on an edge), and
+    # the depths are the same.  ``far``: the triangle 40 times as big, around the
+    # framebuffer, where the edge functions outgrow int32 and only walk_narrow and
+    # walk_spans may run
+    from softxenon.raster.rasterize import fits_int32
+    scale, shift = (256 // 20 * 40, (300 * 256, 200 * 256)) if far else (256 // 20, (0, 0))
+    xy = [(x * scale - shift[0], y * scale - shift[1]) for x, y in corners]
+    (x0, y0), (x1, y1), (x2, y2) = xy
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    if area == 0:
+        return
+    if area < 0:
+        xy[1], xy[2] = xy[2], xy[1]  # counter-clockwise
+    size = (48, 40)
+    out, args = _walk_each_way(xy, [0.25, 0.5, 0.75], size)
+    ids, depth = out["walk_narrow"]
+    assert np.array_equal(ids == 1, _exact_coverage(xy, size))
+    assert np.array_equal(out["walk_spans"][0], ids) and np.array_equal(out["walk_spans"][1], depth)
+    if fits_int32(*args[1:4], args[0]):
+        assert np.array_equal(out["walk_edges32"][0], ids) and np.array_equal(out["walk_edges32"][1], depth)
+    else:
+        assert far

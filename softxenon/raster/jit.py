@@ -22,8 +22,8 @@ pay (the figures are in docs/performance.md):
   Without it (AVX2), the raster loops run whole SIMD steps instead (rasterize.py:
   ROW_STEP, FRAGMENT_STEP, chosen by ``TARGET.masked_tails``).
 
-Four tools for the shading loop (kernel_template.shade_batch), which LLVM turns into SIMD code
-only when it may:
+Tools for the raster loops (kernel_template.shade_batch, rasterize.rasterize_depth), which
+LLVM turns into SIMD code only when it may:
 
 * ``njit_noalias``: numba cannot tell LLVM that two array arguments never overlap, and
   without that LLVM will not vectorise a loop that reads a texture at computed indices
@@ -43,6 +43,9 @@ only when it may:
   bits as an integer and back (C's memcpy trick), for the exponent/mantissa split of
   log2 and exp2 (glsl.pow), which libm would otherwise do with a call per value that no
   SIMD loop can hold.
+* ``add32``: the sum of two int32 as an int32.  numba widens integer sums to int64, and
+  LLVM then keeps a loop's integers in 64-bit lanes, half as many per instruction (pass
+  1's edge functions, rasterize.walk_edges32).
 * ``fma``: a * b + c rounded once, as the C libraries numpy calls compute it (the OBJ
   loader reproduces OpenBLAS's roundings with it, see softxenon/triangulate.py).
 """
@@ -139,6 +142,16 @@ if JIT_ENABLED:
     bits_float32 = _bitcast(types.int32, types.float32)
 
     @intrinsic
+    def add32(typingctx, a, b):
+        """a + b for two int32, in int32 (one 32-bit add; it wraps on overflow)."""
+        if not (a == b == types.int32):
+            return None
+
+        def codegen(context, builder, signature, args):
+            return builder.add(*args)
+        return types.int32(types.int32, types.int32), codegen
+
+    @intrinsic
     def fma(typingctx, a, b, c):
         """a * b + c with one rounding (LLVM's llvm.fma: the instruction, or libm's fma)."""
         if not (a == b == c == types.float64):
@@ -162,6 +175,9 @@ else:  # plain Python: the same functions, without numba
 
     def bits_float32(b):
         return np.float32(struct.unpack("<f", struct.pack("<i", int(b)))[0])
+
+    def add32(a, b):
+        return np.int32((int(a) + int(b) + 2**31) % 2**32 - 2**31)
 
     def fma(a, b, c):
         from fractions import Fraction  # exact, then rounded once

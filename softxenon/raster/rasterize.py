@@ -19,7 +19,7 @@ It runs in two passes over each draw's triangles, so that no hidden fragment is 
    not depend on the program.
 
 The loops over pixels and fragments are written so that LLVM compiles them to SIMD code
-(4-8 pixels per instruction): no branch it cannot turn into a select, counters from 0 or
+(4-16 pixels per instruction): no branch it cannot turn into a select, counters from 0 or
 unsigned (numba checks signed indices for negative values), and the functions compiled
 with ``njit_noalias`` where their arrays never overlap (see jit.py).  Rows of SPAN_MIN
 pixels or more are first trimmed to the triangle's span (``row_span``); where a loop's
@@ -42,7 +42,8 @@ For an edge from a to b, the edge function of a point p is
 
     E(p) = (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
 
-computed exactly in int64 on the 1/256-pixel grid.  E > 0 on the inside of a
+computed exactly in int64 on the 1/256-pixel grid (pass 1 steps it along a row in
+float64 or int32, where that is exact too: rasterize_depth).  E > 0 on the inside of a
 counter-clockwise triangle; a pixel centre with E == 0 is inside only on a bottom or left
 edge (conventions.is_top_left), so shared edges are drawn exactly once.  The three edge
 functions, divided by twice the area, are the screen-space barycentrics l0, l1, l2:
@@ -63,7 +64,7 @@ import numpy as np
 
 from softxenon.raster.bands import band_at, band_layout, band_rows_of
 from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, is_top_left
-from softxenon.raster.jit import TARGET, njit, njit_noalias, shader_function
+from softxenon.raster.jit import TARGET, add32, njit, njit_noalias, shader_function
 
 SPAN_MIN = 32  # rows at least this long are trimmed to the triangle's span (row_span)
 # pass 1's rows are run in whole steps of this many pixels (whole_steps): 4, the float64
@@ -150,72 +151,216 @@ def whole_steps(x_lo, x_hi, width, step):
     return min(x_lo, width - n), n
 
 
+# Pass 1 walks a triangle's rows in one of three ways, by its size (rasterize_depth):
+NARROW = 6  # boxes at most this many pixels wide: walk_narrow
+# walk_edges32 takes a triangle whose edge functions stay below this in its box
+EDGE32_LIMIT = 1 << 30
+# and runs its rows in whole steps of this many pixels: 8, the int32 and float32 lanes of
+# AVX2 (1 where a loop's last step runs masked, as ROW_STEP)
+ROW_STEP32 = 1 if TARGET.masked_tails else 8
+
+# the row walkers are inlined into rasterize_depth by LLVM; noalias: their planes are
+# separate arrays
+WALKER_OPTIONS = dict(cache=True, forceinline=True, nogil=True, error_model="numpy")
+
+
 @njit_noalias(cache=True, nogil=True, error_model="numpy")
 def rasterize_depth(tris, bins, fb, first_tag, share, overdraw=None):
     """Pass 1: coverage (edge functions, fill rule) and the depth test of the draw's set-up
     triangles (binned in ``bins``) in a thread's share of the bands; with ``overdraw``, counts
-    the passes.  The pixel loop has no branch LLVM cannot turn into a mask, and with AVX2
-    runs whole SIMD steps of 4 pixels (whole_steps); with AVX-512, 8 pixels a step, the
-    last one masked."""
-    vid, bbox, win_xy, win_z, starts, lists = tris.vid, tris.bbox, tris.win_xy, tris.win_z, bins.starts, bins.lists
-    depth, ids = fb.depth, fb.ids
-    height, width = depth.shape
+    the passes.  Each triangle's rows are walked by the walker for its size:
+
+    * walk_narrow, boxes of at most NARROW columns: the edge functions in float64;
+    * walk_edges32, where the edge functions fit in int32 across the box (most triangles
+      of a mesh): in int32, so 8 pixels a step with AVX2;
+    * walk_spans, the big ones: each row's span worked out exactly, then the depth test
+      alone over it.
+
+    They find the same pixels and the same depths: z along a row from the box's left
+    column, in float64, rounded to float32 once."""
+    bbox, starts, lists = tris.bbox, bins.starts, bins.lists
+    height = fb.depth.shape[0]
     n_bands, band_rows = band_layout(height)
     won = 0
     for pos in range(share[0], min(share[1], n_bands)):
         band = band_at(pos, n_bands)
         y_lo, y_end = band_rows_of(band, band_rows, height)
-        y_hi = y_end - 1
         for j in range(starts[band], starts[band + 1]):  # this band's triangles, in order
             t = int(lists[j])
             py0 = max(bbox[t, 1], y_lo)
-            py1 = min(bbox[t, 3], y_hi)
+            py1 = min(bbox[t, 3], y_end - 1)
             if py0 > py1:
                 continue
-            px0, px1 = bbox[t, 0], bbox[t, 2]
-            a0, b0, a1, b1, a2, b2, row0, row1, row2 = edge_functions(win_xy, vid, t, px0, py0)
-            inv_area = 1.0 / (row0 + row1 + row2)
-            bias0, bias1, bias2 = top_left_bias(b0, -a0), top_left_bias(b1, -a1), top_left_bias(b2, -a2)  # dy is -a
-            # the fill rule folded in: inside when all three are >= 0
-            row0, row1, row2 = row0 + bias0, row1 + bias1, row2 + bias2
-            z0, z1, z2 = win_z[vid[t, 0]], win_z[vid[t, 1]], win_z[vid[t, 2]]
+            box, edges, steps, rises, plane = walk_setup(tris, t, py0, py1)
             tag = np.uint32(first_tag + t)
-            step0, step1, step2 = a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL
-            # the pixel loop takes the edge functions in float64: exact (integers below
-            # 2**53, see conventions.GUARD_BAND), and a float multiply is one instruction
-            fs0, fs1, fs2 = float(step0), float(step1), float(step2)
-            # z = l0 z0 + l1 z1 + l2 z2 is linear in x: along a row it is zr + zs * dx
-            c0, c1 = (z0 - z2) * inv_area, (z1 - z2) * inv_area
-            zs = fs0 * c0 + fs1 * c1
-            invs = span_reciprocals(fs0, fs1, fs2)
-            for py in range(py0, py1 + 1):
-                lo, hi = row_span(row0, row1, row2, step0, step1, step2, invs, px1 - px0 + 1)
-                x0, n = whole_steps(px0 + lo, px0 + hi, width, ROW_STEP)
-                drow, irow = depth[py], ids[py]
-                f0 = float(row0) + fs0 * lo
-                f1 = float(row1) + fs1 * lo
-                f2 = float(row2) + fs2 * lo
-                zr = z2 + (f0 - bias0) * c0 + (f1 - bias1) * c1  # the bias is not in l0, l1
-                start = float(x0 - px0 - lo)  # the loop's first pixel, from the span's start
-                for i in range(np.int32(n)):  # int32: to float64 in one SIMD instruction
-                    dx = start + float(i)  # an exact integer, as the planes' dx is
-                    x = np.uint64(x0) + np.uint64(i)  # unsigned: no negative-index fix-up
-                    e0 = f0 + fs0 * dx
-                    e1 = f1 + fs1 * dx
-                    e2 = f2 + fs2 * dx
-                    zf = np.float32(zr + zs * dx)
-                    # inside, and GL_LESS; & rather than "and": the depth is read for every
-                    # pixel, a plain SIMD load rather than a masked one
-                    if (e0 >= 0.0) & (e1 >= 0.0) & (e2 >= 0.0) & (zf < drow[x]):
-                        drow[x] = zf
-                        irow[x] = tag
-                        won += 1
-                        if overdraw is not None:  # the overdraw view's count (views.py);
-                            overdraw[py, x] += 1  # for None, compiled out
-                row0 += b0 * SUBPIXEL
-                row1 += b1 * SUBPIXEL
-                row2 += b2 * SUBPIXEL
+            if box[1] - box[0] < NARROW:
+                won += walk_narrow(fb, overdraw, tag, box, edges, steps, rises, plane)
+            elif fits_int32(edges, steps, rises, box):
+                won += walk_edges32(fb, overdraw, tag, box, edges, steps, rises, plane)
+            else:
+                won += walk_spans(fb, overdraw, tag, box, edges, steps, rises, plane)
     return won
+
+
+@shader_function
+def walk_setup(tris, t, py0, py1):
+    """What a row walker takes for triangle t's rows py0..py1: its box (px0, px1, py0,
+    py1); its three edge functions at the centre of pixel (px0, py0), the fill rule's
+    bias added (inside when all three are >= 0), and what one pixel right (steps) and one
+    row up (rises) adds to them; and the plane of the depth,
+    z = z2 + (e0 - bias0) c0 + (e1 - bias1) c1, as (z2, c0, c1, bias0, bias1)."""
+    vid = tris.vid
+    px0, px1 = tris.bbox[t, 0], tris.bbox[t, 2]
+    a0, b0, a1, b1, a2, b2, e0, e1, e2 = edge_functions(tris.win_xy, vid, t, px0, py0)
+    inv_area = 1.0 / (e0 + e1 + e2)
+    bias0, bias1, bias2 = top_left_bias(b0, -a0), top_left_bias(b1, -a1), top_left_bias(b2, -a2)  # dy is -a
+    z0, z1, z2 = tris.win_z[vid[t, 0]], tris.win_z[vid[t, 1]], tris.win_z[vid[t, 2]]
+    return ((px0, px1, py0, py1), (e0 + bias0, e1 + bias1, e2 + bias2),
+            (a0 * SUBPIXEL, a1 * SUBPIXEL, a2 * SUBPIXEL), (b0 * SUBPIXEL, b1 * SUBPIXEL, b2 * SUBPIXEL),
+            (z2, (z0 - z2) * inv_area, (z1 - z2) * inv_area, float(bias0), float(bias1)))
+
+
+@shader_function
+def fits_int32(edges, steps, rises, box):
+    """Whether every edge function stays below EDGE32_LIMIT in magnitude wherever
+    walk_edges32 takes it: the box, and the ROW_STEP32 columns either side its whole
+    steps may run over (linear: the largest is at a corner)."""
+    px0, px1, py0, py1 = box
+    nx, ny = px1 - px0 + 1 + 2 * ROW_STEP32, py1 - py0
+    most = 0
+    for k in range(3):
+        most = max(most, abs(edges[k]) + abs(steps[k]) * nx + abs(rises[k]) * ny)
+    return most < EDGE32_LIMIT
+
+
+@njit_noalias(**WALKER_OPTIONS)
+def walk_narrow(fb, overdraw, tag, box, edges, steps, rises, plane):
+    """Pass 1 over the rows py0..py1 of a triangle at most NARROW pixels wide, each row
+    whole: the edge functions in float64, exact (integers below 2**53, see
+    conventions.GUARD_BAND), 4 pixels a step with AVX2 (on rows this short, 8 were slower:
+    docs/performance.md), in whole steps (whole_steps).  Returns the pixels won."""
+    depth, ids = fb.depth, fb.ids
+    width = depth.shape[1]
+    px0, px1, py0, py1 = box
+    e0, e1, e2 = edges
+    fs0, fs1, fs2 = float(steps[0]), float(steps[1]), float(steps[2])
+    z2, c0, c1, bias0, bias1 = plane
+    zs = fs0 * c0 + fs1 * c1  # z along a row: zr + zs * dx
+    x0, n = whole_steps(px0, px1 + 1, width, ROW_STEP)
+    start = float(x0 - px0)  # the loop's first pixel, from the box's left
+    won = 0  # int64: the loop's widest type, which sets its steps at 4 lanes with AVX2
+    for py in range(py0, py1 + 1):
+        drow, irow = depth[py], ids[py]
+        f0, f1, f2 = float(e0), float(e1), float(e2)
+        zr = z2 + float(e0 - bias0) * c0 + float(e1 - bias1) * c1  # at the box's left; no bias in l0, l1
+        for i in range(np.int32(n)):  # int32: to float64 in one SIMD instruction
+            dx = start + float(i)  # an exact integer
+            x = np.uint64(x0) + np.uint64(i)  # unsigned: no negative-index fix-up
+            zf = np.float32(zr + zs * dx)
+            # inside, and GL_LESS; & rather than "and": the depth is read for every
+            # pixel, a plain SIMD load rather than a masked one
+            if (f0 + fs0 * dx >= 0.0) & (f1 + fs1 * dx >= 0.0) & (f2 + fs2 * dx >= 0.0) & (zf < drow[x]):
+                drow[x] = zf
+                irow[x] = tag
+                won += 1
+                if overdraw is not None:  # the overdraw view's count (views.py);
+                    overdraw[py, x] += 1  # for None, compiled out
+        e0, e1, e2 = e0 + rises[0], e1 + rises[1], e2 + rises[2]
+    return won
+
+
+@njit_noalias(**WALKER_OPTIONS)
+def walk_edges32(fb, overdraw, tag, box, edges, steps, rises, plane):
+    """Pass 1 over the rows py0..py1 of a triangle whose edge functions fit in int32
+    (fits_int32): each row trimmed to the triangle's span (row_span) and run in whole
+    steps (whole_steps), the edge functions stepped in int32 (add32), so that every value
+    the loop loads or stores is 32 bits: 8 pixels a step with AVX2, 16 with AVX-512 (the
+    depth's float64 arithmetic in two halves).  Returns the pixels won."""
+    depth, ids = fb.depth, fb.ids
+    width = depth.shape[1]
+    px0, px1, py0, py1 = box
+    e0, e1, e2 = edges
+    step0, step1, step2 = steps
+    s0, s1, s2 = np.int32(step0), np.int32(step1), np.int32(step2)
+    z2, c0, c1, bias0, bias1 = plane
+    zs = step0 * c0 + step1 * c1
+    invs = span_reciprocals(float(step0), float(step1), float(step2))
+    won = 0
+    for py in range(py0, py1 + 1):
+        lo, hi = row_span(e0, e1, e2, step0, step1, step2, invs, px1 - px0 + 1)
+        x0, n = whole_steps(px0 + lo, px0 + hi, width, ROW_STEP32)
+        drow, irow = depth[py], ids[py]
+        dx = x0 - px0  # the loop's first pixel, from the box's left
+        r0, r1, r2 = np.int32(e0 + step0 * dx), np.int32(e1 + step1 * dx), np.int32(e2 + step2 * dx)
+        zr = z2 + float(e0 - bias0) * c0 + float(e1 - bias1) * c1  # at the box's left
+        fdx = float(dx)
+        row_won = np.uint32(0)  # not numba's int64: the loop's widest type sets its steps' width
+        for i in range(np.int32(n)):
+            x = np.uint64(x0) + np.uint64(i)
+            zf = np.float32(zr + zs * (fdx + float(np.int32(i))))  # dx from the box's left, exact
+            inside = np.int32(r0 | r1 | r2) >= 0  # all three >= 0: no sign bit in any
+            r0, r1, r2 = add32(r0, s0), add32(r1, s1), add32(r2, s2)
+            if inside & (zf < drow[x]):
+                drow[x] = zf
+                irow[x] = tag
+                row_won = np.uint32(row_won + np.uint32(1))
+                if overdraw is not None:
+                    overdraw[py, x] += 1
+        won += row_won
+        e0, e1, e2 = e0 + rises[0], e1 + rises[1], e2 + rises[2]
+    return won
+
+
+@njit_noalias(**WALKER_OPTIONS)
+def walk_spans(fb, overdraw, tag, box, edges, steps, rises, plane):
+    """Pass 1 over the rows py0..py1 of any triangle, for the big ones: each row's span
+    exactly (edge_interval: three integer divisions), then the depth test alone over it,
+    8 pixels a step with AVX2.  Returns the pixels won."""
+    depth, ids = fb.depth, fb.ids
+    px0, px1, py0, py1 = box
+    e0, e1, e2 = edges
+    step0, step1, step2 = steps
+    z2, c0, c1, bias0, bias1 = plane
+    zs = step0 * c0 + step1 * c1
+    won = 0
+    for py in range(py0, py1 + 1):
+        lo, hi = edge_interval(e0, step0, np.int64(0), px1 - px0 + 1)
+        lo, hi = edge_interval(e1, step1, lo, hi)
+        lo, hi = edge_interval(e2, step2, lo, hi)
+        drow, irow = depth[py], ids[py]
+        zr = z2 + float(e0 - bias0) * c0 + float(e1 - bias1) * c1  # at the box's left
+        flo = float(lo)
+        row_won = np.uint32(0)
+        for i in range(np.int32(max(hi - lo, 0))):
+            x = np.uint64(px0 + lo) + np.uint64(i)
+            zf = np.float32(zr + zs * (flo + float(np.int32(i))))
+            if zf < drow[x]:
+                drow[x] = zf
+                irow[x] = tag
+                row_won = np.uint32(row_won + np.uint32(1))
+                if overdraw is not None:
+                    overdraw[py, x] += 1
+        won += row_won
+        e0, e1, e2 = e0 + rises[0], e1 + rises[1], e2 + rises[2]
+    return won
+
+
+@shader_function
+def edge_interval(e, step, lo, hi):
+    """Narrow [lo, hi) to the columns dx where the edge function e + step * dx is >= 0,
+    exactly: the first such column is ceil(-e / step) (step > 0), the last floor(e / -step)
+    (step < 0), divisions of integers known to be >= 0."""
+    if step > 0:
+        if e < 0:
+            lo = max(lo, np.int64((np.uint64(-e) + np.uint64(step - 1)) // np.uint64(step)))
+    elif step < 0:
+        if e >= 0:
+            hi = min(hi, np.int64(np.uint64(e) // np.uint64(-step)) + 1)
+        else:
+            hi = lo
+    elif e < 0:
+        hi = lo  # parallel to the row and outside: nothing
+    return lo, hi
 
 
 BATCH = 256  # fragments gathered before the shader runs over them (kernel_template.draw_triangles)
