@@ -322,9 +322,10 @@ def walk_spans(fb, overdraw, tag, box, edges, steps, rises, plane):
     step0, step1, step2 = steps
     z2, c0, c1, bias0, bias1 = plane
     zs = step0 * c0 + step1 * c1
+    n = min(px1, depth.shape[1] - 1) - px0 + 1  # the box is in the framebuffer (setup): in any case, so is x
     won = 0
     for py in range(py0, py1 + 1):
-        lo, hi = edge_interval(e0, step0, np.int64(0), px1 - px0 + 1)
+        lo, hi = edge_interval(e0, step0, np.int64(0), n)
         lo, hi = edge_interval(e1, step1, lo, hi)
         lo, hi = edge_interval(e2, step2, lo, hi)
         drow, irow = depth[py], ids[py]
