@@ -256,9 +256,10 @@ def mark_owners(ids, first_tag, owned, extent, share):
     for pos in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
+            row = ids[y, x0:x1]  # indexed from 0: numba adds no negative-index fix-up
             last = np.uint32(0)  # no triangle's tag
-            for x in range(x0, x1):
-                tag = ids[y, x]
+            for i in range(row.shape[0]):
+                tag = row[i]
                 if tag == last:  # runs of one triangle's pixels: marked once
                     continue
                 last = tag
