@@ -197,18 +197,20 @@ def convert_to_image(rgba, out, y_first, box, packed):
     h, width = rgba.shape[0], rgba.shape[1]
     r, g, b = np.uint8(packed & 255), np.uint8((packed >> 8) & 255), np.uint8((packed >> 16) & 255)
     for y in range(h):
-        src = rgba[h - 1 - y]
-        dst = out[y].reshape(-1)  # one row as 3 * width bytes, indexed from 0
         lo, hi = row_in_box(y_first + h - 1 - y, width, box)
+        src = rgba[h - 1 - y, lo:hi]
+        dst = out[y].reshape(-1)  # one row as 3 * width bytes
+        # each part indexed from 0: numba adds no negative-index fix-up, and the loops run SIMD
+        left, inside, right = dst[:3 * lo], dst[3 * lo:3 * hi], dst[3 * hi:]
         for x in range(lo):
-            dst[3 * x], dst[3 * x + 1], dst[3 * x + 2] = r, g, b
-        for x in range(lo, hi):
+            left[3 * x], left[3 * x + 1], left[3 * x + 2] = r, g, b
+        for x in range(src.shape[0]):
             p = src[x]
-            dst[3 * x] = np.uint8(p & np.uint32(255))
-            dst[3 * x + 1] = np.uint8((p >> np.uint32(8)) & np.uint32(255))
-            dst[3 * x + 2] = np.uint8((p >> np.uint32(16)) & np.uint32(255))
-        for x in range(hi, width):
-            dst[3 * x], dst[3 * x + 1], dst[3 * x + 2] = r, g, b
+            inside[3 * x] = np.uint8(p & np.uint32(255))
+            inside[3 * x + 1] = np.uint8((p >> np.uint32(8)) & np.uint32(255))
+            inside[3 * x + 2] = np.uint8((p >> np.uint32(16)) & np.uint32(255))
+        for x in range(width - hi):
+            right[3 * x], right[3 * x + 1], right[3 * x + 2] = r, g, b
 
 
 @shader_function
@@ -224,11 +226,12 @@ def convert_to_bgra(rgba, out, y_first, box, packed):
     h, width = rgba.shape[0], rgba.shape[1]
     fill = bgra(np.uint32(packed))
     for y in range(h):
-        src, dst = rgba[h - 1 - y], out[y]
         lo, hi = row_in_box(y_first + h - 1 - y, width, box)
-        for x in range(lo):
-            dst[x] = fill
-        for x in range(lo, hi):
-            dst[x] = bgra(src[x])
-        for x in range(hi, width):
-            dst[x] = fill
+        src, dst = rgba[h - 1 - y, lo:hi], out[y]
+        left, inside, right = dst[:lo], dst[lo:hi], dst[hi:]  # indexed from 0, as convert_to_image's
+        for x in range(left.shape[0]):
+            left[x] = fill
+        for x in range(src.shape[0]):
+            inside[x] = bgra(src[x])
+        for x in range(right.shape[0]):
+            right[x] = fill
