@@ -33,6 +33,7 @@ import numpy as np
 from softxenon.raster.bands import (ALL_BANDS, BANDS, EMPTY_EXTENT, band_at, band_layout, band_rows_of, band_shares,
                                     clear_bands)
 from softxenon.raster.conventions import DEPTH_CLEAR
+from softxenon.raster.framebuffer import TAGS_END
 from softxenon.raster.jit import njit
 from softxenon.raster.rasterize import rasterize_depth
 
@@ -41,7 +42,6 @@ PARALLEL_GEOMETRY_MIN = 200_000
 # and from this many, the other threads start on their bands meanwhile (run_frame); below
 # it a thread's start costs the calling thread more than the overlap gives
 AHEAD_GEOMETRY_MIN = 16_384
-TAG_LIMIT = (1 << 32) - 1  # tags are uint32 (framebuffer.Framebuffer.frame_tags)
 
 
 class Workers:
@@ -162,9 +162,9 @@ class FrameBands:
     def add(self, d):
         """A draw through stages 1-3, with triangles to rasterize: its triangles get the
         next d.kept tags."""
-        d.first_tag = d.stats.first_tag = self._next_tag
+        d.stats.first_tag = self._next_tag
         self._next_tag += d.kept
-        if self._next_tag > TAG_LIMIT:
+        if self._next_tag > TAGS_END:
             raise RuntimeError("more than 2**31 triangles in one frame")
         self._draws.append(d)
         for feed in self._feeds[1:]:

@@ -38,7 +38,10 @@ def rgba8(r, g, b):
     return unorm8(r) | (unorm8(g) << np.uint32(8)) | (unorm8(b) << np.uint32(16)) | np.uint32(0xFF000000)
 
 
-TAGS_RESTART = 1 << 31  # Framebuffer.frame_tags: the ids are uint32
+# the tags of the ids buffer (uint32): a frame's are TAGS_END at most, and a frame starts
+# below TAGS_RESTART (Framebuffer.frame_tags), so it has 2**31 of them at least
+TAGS_RESTART = 1 << 31
+TAGS_END = (1 << 32) - 1
 
 
 class Planes(NamedTuple):

@@ -78,11 +78,15 @@ class Draw:
     tris: np.ndarray = None     # 2. clip: the triangles' vertex indices
     triangles: Triangles = None  # 3. setup: what the rasterizer reads
     bins: Bins = None           #    and each row band's list of them
-    first_tag: int = 0          # 4. rasterize: triangle t's tag is first_tag + t (frame.FrameBands.add)
 
     @property
     def kept(self) -> int:
         return self.triangles.kept if self.triangles is not None else 0
+
+    @property
+    def first_tag(self) -> int:
+        """4. rasterize: triangle t's tag is first_tag + t (frame.FrameBands.add)."""
+        return self.stats.first_tag
 
 
 class Pipeline:
