@@ -135,7 +135,7 @@ def clear_bands(rgba, depth, packed, d, share, box):
     drawn since the last clear to the same colour)."""
     height = rgba.shape[0]
     n_bands, band_rows = band_layout(height)
-    x0, x1 = max(box[0], 0), min(box[2] + 1, rgba.shape[1])
+    x0, x1 = box_columns(box, rgba.shape[1])
     for pos in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         y0, y1 = max(y0, box[1]), min(y1, box[3] + 1)
@@ -169,12 +169,19 @@ def bands_to_bgra(rgba, out, share, box, packed):
 
 
 @shader_function
+def box_columns(box, width):
+    """The columns [lo, hi) of a row ``width`` pixels wide inside ``box`` = (x0, y0, x1,
+    y1), inclusive: 0 <= lo <= hi <= width."""
+    lo = min(max(box[0], 0), width)
+    return lo, max(lo, min(box[2] + 1, width))
+
+
+@shader_function
 def row_in_box(y, width, box):
     """The columns [lo, hi) of row ``y`` inside ``box`` (empty outside its rows)."""
     if y < box[1] or y > box[3]:
         return 0, 0
-    lo = min(max(box[0], 0), width)
-    return lo, max(lo, min(box[2] + 1, width))
+    return box_columns(box, width)
 
 
 # noalias (the arrays never overlap) and no branches: both loops run 8 values at a time

@@ -31,7 +31,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from softxenon.raster.bands import (ALL_BANDS, BANDS, EMPTY_EXTENT, band_at, band_layout, band_rows_of, band_shares,
-                                    clear_bands)
+                                    box_columns, clear_bands)
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.framebuffer import TAGS_END
 from softxenon.raster.jit import njit
@@ -252,7 +252,7 @@ def mark_owners(ids, first_tag, owned, extent, share):
     owned[:] = 0
     height = ids.shape[0]
     n_bands, band_rows = band_layout(height)
-    x0, x1 = max(extent[0], 0), min(extent[2] + 1, ids.shape[1])
+    x0, x1 = box_columns(extent, ids.shape[1])
     for pos in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
