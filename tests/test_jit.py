@@ -57,9 +57,9 @@ def _target(monkeypatch, host, **env):
 
 
 def test_predicated_loop_tails_only_for_avx512_kernels(monkeypatch):
-    from softxenon.raster.target import PREDICATE_TAIL
+    from softxenon.raster.target import MASKED_INTERLEAVE, PREDICATE_TAIL
     t, env = _target(monkeypatch, AVX512_HOST)
-    assert (t.isa, t.llvm_options) == ("avx512", (PREDICATE_TAIL,))
+    assert (t.isa, t.llvm_options) == ("avx512", (PREDICATE_TAIL, MASKED_INTERLEAVE))
     assert env["NUMBA_CPU_FEATURES"].endswith(",-prefer-256-bit") and "+avx512f" in env["NUMBA_CPU_FEATURES"]
     t, env = _target(monkeypatch, AVX2_HOST)
     assert (t.isa, t.llvm_options, env) == ("avx2", (), {})  # numba's defaults, no LLVM option
@@ -115,6 +115,32 @@ def test_avx2_kernels_use_256_bit_registers_only():
     out = subprocess.run([sys.executable, "-c", ASM_PROBE], env=e, capture_output=True, text=True, check=True,
                          timeout=120).stdout.split()
     assert out == ["avx2", "False", "True"]
+
+
+READ_BACK_PROBE = """
+import numpy as np
+from softxenon.raster.bands import convert_to_image
+from softxenon.raster.jit import TARGET, njit_noalias
+k = njit_noalias(nogil=True)(convert_to_image.py_func)  # compiled here: no cached code to inspect
+k(np.zeros((4, 8), np.uint32), np.zeros((4, 8, 3), np.uint8), 0, np.array([1, 1, 6, 2]), 0)
+asm = k.inspect_asm(k.signatures[0])
+print(TARGET.isa, sum(line.split()[0] == "movb" for line in asm.splitlines() if line.strip()))
+"""
+
+
+@pytest.mark.parametrize("isa", ["avx2", "native"])
+def test_the_read_back_stores_pixels_in_simd_not_byte_by_byte(isa):
+    # 3 bytes a pixel are an interleaved store; with AVX-512's masked loop tails LLVM
+    # keeps it SIMD only with MASKED_INTERLEAVE, and otherwise wrote 69 single bytes
+    import llvmlite.binding as llvm
+    host = llvm.get_host_cpu_features()
+    if not (host.get("avx2") and host.get("fma")) or (isa == "native" and not host.get("avx512f")):
+        pytest.skip(f"this CPU has no {'AVX2' if isa == 'avx2' else 'AVX-512'}")
+    e = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CPU")}
+    e.update(SOFTXENON_ISA=isa, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", READ_BACK_PROBE], env=e, capture_output=True, text=True,
+                         check=True, timeout=120).stdout.split()
+    assert out[0] == ("avx2" if isa == "avx2" else "avx512") and int(out[1]) < 20, out
 
 
 def test_the_kernel_cache_is_kept_apart_per_target(tmp_path):

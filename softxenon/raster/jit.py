@@ -21,6 +21,10 @@ pay (the figures are in docs/performance.md):
   stores are native there; on AVX2 they are emulated and the frame is twice as slow).
   Without it (AVX2), the raster loops run whole SIMD steps instead (rasterize.py:
   ROW_STEP, FRAGMENT_STEP, chosen by ``TARGET.masked_tails``).
+* AVX-512: ``-enable-masked-interleaved-mem-accesses``: with masked tails, a loop's
+  interleaved accesses stay SIMD only if LLVM may mask them too; without it the
+  read-back (bands.convert_to_image, 3 bytes a pixel) stored one byte at a time.  Of
+  the frame's kernels it changes that one alone.
 
 Tools for the raster loops (kernel_template.shade_batch, rasterize.rasterize_depth), which
 LLVM turns into SIMD code only when it may:

@@ -14,6 +14,9 @@ from typing import NamedTuple
 ISAS = ("native", "avx2", "avx512")
 AVX2_CPU = "x86-64-v3"  # AVX2, FMA, BMI2, F16C, MOVBE: every AVX2 machine of the last decade
 PREDICATE_TAIL = "-prefer-predicate-over-epilogue=predicate-else-scalar-epilogue"
+# with masked tails, a loop's interleaved accesses (a pixel's 3 bytes, a vertex's row)
+# stay SIMD only if they may be masked too; otherwise LLVM stores them a byte at a time
+MASKED_INTERLEAVE = "-enable-masked-interleaved-mem-accesses"
 
 
 class Target(NamedTuple):
@@ -97,5 +100,5 @@ def choose_target(environ=os.environ) -> Target:
             environ["NUMBA_CPU_NAME"] = name
         if features is not None:
             environ["NUMBA_CPU_FEATURES"] = features
-    options = (PREDICATE_TAIL,) if isa == "avx512" else ()
+    options = (PREDICATE_TAIL, MASKED_INTERLEAVE) if isa == "avx512" else ()
     return Target(isa, requested, name, features, options)
