@@ -424,6 +424,39 @@ def test_whole_fragments_rounds_up_from_the_first_fragment():
         assert hi <= end < hi + FRAGMENT_STEP and (end - lo) % FRAGMENT_STEP == 0
 
 
+def test_a_rows_won_pixels_are_listed_in_order_from_every_start_and_length():
+    # pass 2's list (queue_pixels: a vector of columns a step with AVX-512 and AVX2
+    # kernels, jit.pack_tagged) against a plain one, for spans of 0-44 columns from every
+    # start, the tags scattered; nothing is written before the queue's fill level or more
+    # than a vector past what was listed
+    from softxenon.raster.jit import PACK_LANES
+    from softxenon.raster.rasterize import queue_pixels
+    rng = np.random.default_rng(5)
+    w, tag = 64, np.uint32(7)
+    row = rng.choice(np.array([7, 7, 3, 9, 2**32 - 1], np.uint32), w)
+    reach = max(PACK_LANES, 1)
+    for x0 in range(0, 20):
+        for x1 in range(x0, min(w, x0 + 45)):
+            q0 = int(rng.integers(0, 5))
+            at_x, at_y = np.full(w + 64, -1, np.int32), np.full(w + 64, -1, np.int32)
+            q = queue_pixels(row, x0, x1, tag, 5, at_x, at_y, q0)
+            expect = x0 + np.flatnonzero(row[x0:x1] == tag)
+            assert q - q0 == expect.size and (at_x[q0:q] == expect).all() and (at_y[q0:q] == 5).all(), (x0, x1)
+            assert (at_x[:q0] == -1).all() and (at_x[q + reach:] == -1).all() and (at_y[q + reach:] == -1).all()
+
+
+def test_the_list_of_won_pixels_never_writes_past_the_queue():
+    # a queue with less room than the row has pixels (queue_rows never calls it so): the
+    # list stops short, and the memory after the queue's arrays is untouched
+    from softxenon.raster.rasterize import queue_pixels
+    row = np.full(40, 7, np.uint32)
+    for size in range(0, 12):
+        base_x, base_y = np.full(64, -1, np.int32), np.full(64, -1, np.int32)
+        q = queue_pixels(row, 0, 40, np.uint32(7), 1, base_x[:size], base_y[:size], 0)
+        assert 0 <= q <= size and (base_x[size:] == -1).all() and (base_y[size:] == -1).all(), size
+        assert (base_x[:q] == np.arange(q)).all()
+
+
 def test_the_queue_keeps_room_for_whole_fragments_however_full_it_gets():
     # one triangle whose rows are won whole (ids all its tag), queued from every start
     # near the top: the rows stop where the next would not fit, and the whole steps past

@@ -52,6 +52,10 @@ LLVM turns into SIMD code only when it may:
   1's edge functions, rasterize.walk_edges32).
 * ``fma``: a * b + c rounded once, as the C libraries numpy calls compute it (the OBJ
   loader reproduces OpenBLAS's roundings with it, see softxenon/triangulate.py).
+* ``pack_tagged``: pass 2's list of a row's won pixels, a vector of columns at a time:
+  those whose tag matches, packed to the front of the queue (AVX-512's VPCOMPRESSD; with
+  AVX2 a permutation from a table, as AVX2 has no compress).  LLVM's vectoriser does not
+  make this "append where" loop SIMD by itself.
 """
 
 import hashlib
@@ -112,7 +116,8 @@ def shader_function(fn):
 
 
 if JIT_ENABLED:
-    from numba.core import types
+    import llvmlite.ir as ir
+    from numba.core import cgutils, types
     from numba.core.compiler import CompilerBase, DefaultPassBuilder
     from numba.extending import intrinsic
 
@@ -164,6 +169,66 @@ if JIT_ENABLED:
         def codegen(context, builder, signature, args):
             return builder.fma(*args)
         return types.float64(types.float64, types.float64, types.float64), codegen
+
+    # pack_tagged's step: one vector of int32, 16 with AVX-512, 8 with AVX2 (0: not used)
+    PACK_LANES = {"avx512": 16, "avx2": 8}.get(TARGET.isa, 0)
+    # AVX2's left-pack table: entry m moves the lanes set in the 8-bit mask m to the front
+    LEFT_PACK = [[i for i in range(8) if m >> i & 1] + [0] * (8 - bin(m).count("1")) for m in range(256)]
+
+    @intrinsic
+    def pack_tagged(typingctx, row, start, n, tag, x0, y, at_x, at_y, q):
+        """Of row[start:start + min(n, PACK_LANES)] (a C-contiguous uint32 row), the
+        columns whose value is ``tag``: their x0 + i into at_x[q:], y into at_y[q:],
+        packed to the front in order; returns how many.  AVX-512: VPCOMPRESSD
+        (llvm.masked.compressstore), which writes only those.  AVX2: the left-pack
+        table's permutation for the match mask (VPERMD) and whole 8-lane stores, so the
+        caller has room for PACK_LANES entries past the last.  The lanes past n are
+        masked off: nothing there is read."""
+        i32, lanes = ir.IntType(32), PACK_LANES
+        if not (lanes and isinstance(row, types.Array) and row.dtype == types.uint32 and row.layout == "C"
+                and at_x == at_y and at_x.dtype == types.int32 and at_x.layout == "C" and tag == types.uint32):
+            return None
+        vec, mask_t, ptr = ir.VectorType(i32, lanes), ir.VectorType(ir.IntType(1), lanes), ir.PointerType()
+        bits_t = ir.IntType(lanes)
+
+        def codegen(context, builder, signature, args):
+            row_v, start_v, n_v, tag_v, x0_v, y_v, ax_v, ay_v, q_v = args
+            module = builder.module
+
+            def intrinsic_fn(name, result, *params):
+                return cgutils.get_or_insert_function(module, ir.FunctionType(result, list(params)), name)
+
+            def splat(x):
+                one = builder.insert_element(ir.Constant(vec, ir.Undefined), builder.trunc(x, i32), ir.Constant(i32, 0))
+                return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), ir.Constant(vec, [0] * lanes))
+
+            index = ir.Constant(vec, list(range(lanes)))
+            live = builder.icmp_signed("<", index, splat(n_v))  # the lanes inside the row
+            load = intrinsic_fn(f"llvm.masked.load.v{lanes}i32.p0", vec, ptr, i32, mask_t, vec)
+            src = context.make_array(signature.args[0])(context, builder, row_v).data
+            tags = builder.call(load, [builder.gep(src, [start_v]), ir.Constant(i32, 4), live,
+                                       splat(builder.not_(tag_v))])  # a masked-off lane: never the tag
+            mine = builder.and_(builder.icmp_unsigned("==", tags, splat(tag_v)), live)
+            bits = builder.bitcast(mine, bits_t)
+            xs, ys = builder.add(splat(x0_v), index), splat(y_v)
+            outs = [builder.gep(context.make_array(signature.args[6])(context, builder, a).data, [q_v])
+                    for a in (ax_v, ay_v)]
+            if lanes == 16:
+                store = intrinsic_fn("llvm.masked.compressstore.v16i32", ir.VoidType(), vec, ptr, mask_t)
+                builder.call(store, [xs, outs[0], mine])
+                builder.call(store, [ys, outs[1], mine])
+            else:
+                entries = ir.Constant(ir.ArrayType(vec, 256), [ir.Constant(vec, e) for e in LEFT_PACK])
+                table = cgutils.global_constant(module, "softxenon_left_pack", entries)
+                entry = builder.gep(table, [ir.Constant(ir.IntType(64), 0), builder.zext(bits, ir.IntType(64))])
+                order = builder.load(entry)  # where each lane of the result comes from
+                permd = intrinsic_fn("llvm.x86.avx2.permd", vec, vec, vec)
+                builder.store(builder.call(permd, [xs, order]), builder.bitcast(outs[0], vec.as_pointer()), align=4)
+                builder.store(ys, builder.bitcast(outs[1], vec.as_pointer()), align=4)
+            count = intrinsic_fn(f"llvm.ctpop.i{lanes}", bits_t, bits_t)
+            return builder.zext(builder.call(count, [bits]), ir.IntType(64))
+        return types.int64(row, types.int64, types.int64, types.uint32, types.int64, types.int64, at_x, at_y,
+                           types.int64), codegen
 else:  # plain Python: the same functions, without numba
     def njit_noalias(fn=None, **options):
         return njit(**options) if fn is None else njit(fn)
@@ -182,6 +247,13 @@ else:  # plain Python: the same functions, without numba
 
     def add32(a, b):
         return np.int32((int(a) + int(b) + 2**31) % 2**32 - 2**31)
+
+    PACK_LANES = {"avx512": 16, "avx2": 8}.get(TARGET.isa, 0)
+
+    def pack_tagged(row, start, n, tag, x0, y, at_x, at_y, q):
+        cols = np.flatnonzero(row[start:start + min(n, PACK_LANES)] == tag)
+        at_x[q:q + cols.size], at_y[q:q + cols.size] = x0 + cols, y
+        return cols.size
 
     def fma(a, b, c):
         from fractions import Fraction  # exact, then rounded once

@@ -64,7 +64,7 @@ import numpy as np
 
 from softxenon.raster.bands import band_at, band_layout, band_rows_of
 from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, is_top_left
-from softxenon.raster.jit import TARGET, add32, njit, njit_noalias, shader_function
+from softxenon.raster.jit import PACK_LANES, TARGET, add32, njit, njit_noalias, pack_tagged, shader_function
 
 SPAN_MIN = 32  # rows at least this long are trimmed to the triangle's span (row_span)
 # pass 1's rows are run in whole steps of this many pixels (whole_steps): 4, the float64
@@ -158,6 +158,10 @@ EDGE32_LIMIT = 1 << 30
 # and runs its rows in whole steps of this many pixels: 8, the int32 and float32 lanes of
 # AVX2 (1 where a loop's last step runs masked, as ROW_STEP)
 ROW_STEP32 = 1 if TARGET.masked_tails else 8
+
+# pass 2 lists a row's won pixels a vector at a time (queue_pixels, jit.pack_tagged); with
+# AVX2 each step stores a whole vector, so the queue needs this much room past the last
+PACK_ROOM = PACK_LANES - 1 if TARGET.isa == "avx2" else 0
 
 # the row walkers are inlined into rasterize_depth by LLVM; noalias: their planes are
 # separate arrays
@@ -413,21 +417,29 @@ def queue_rows(tris, t, py, py1, tag, ids, q, queued):
         row0 += b0 * SUBPIXEL
         row1 += b1 * SUBPIXEL
         row2 += b2 * SUBPIXEL
-        queued = queue_pixels(ids[py, px0 + lo:px0 + hi], tag, px0 + lo, py, q.at_x, q.at_y, queued)
+        queued = queue_pixels(ids[py], px0 + lo, px0 + hi, tag, py, q.at_x, q.at_y, queued)
         py += 1
     return py, queued
 
 
 @njit(cache=True, forceinline=True)
-def queue_pixels(ids_row, tag, px0, py, at_x, at_y, queued):
-    """Append the pixels of one row (from column px0) whose tag is ``tag`` to the queue;
-    without a branch (every pixel is written, the count moves on for the ones that match).
-    The count is unsigned: a signed index costs a negative-index fix-up per store."""
+def queue_pixels(ids_row, x0, x1, tag, py, at_x, at_y, queued):
+    """Append the pixels x0..x1 - 1 of row py whose tag is ``tag`` to the queue: with
+    AVX-512 or AVX2, a vector of columns a step (jit.pack_tagged); otherwise one at a
+    time without a branch (every pixel is written, the count moves on for the ones that
+    match), the count unsigned (a signed index costs a negative-index fix-up per store)."""
+    if PACK_LANES:  # a constant: compiled as one loop or the other
+        q = np.int64(queued)
+        x1 = min(x1, x0 + at_x.shape[0] - q - PACK_ROOM)  # never past the queue (queue_rows leaves room: a no-op)
+        for x in range(x0, x1, PACK_LANES):
+            q += pack_tagged(ids_row, x, x1 - x, tag, x, py, at_x, at_y, q)
+        return q
     q = np.uint64(queued)
-    for dx in range(ids_row.shape[0]):
-        at_x[q] = px0 + dx
+    row = ids_row[x0:x1]  # indexed from 0
+    for dx in range(row.shape[0]):
+        at_x[q] = x0 + dx
         at_y[q] = py
-        q += np.uint64(ids_row[dx] == tag)
+        q += np.uint64(row[dx] == tag)
     return np.int64(q)
 
 
