@@ -1,6 +1,7 @@
 """Shared by the tests: where the repository and its vendored test data are."""
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -8,6 +9,13 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "tests" / "data" / "models"  # real-world OBJ models, see tests/data/README.md
 _gl_reasons = {}
+
+
+def takes_ctrl_c():
+    """preexec_fn for a child a test stops with SIGINT: a shell's background job (a CI run
+    started with &) ignores SIGINT, its children inherit that, and Python then never
+    raises KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def need_gl(backend="egl"):

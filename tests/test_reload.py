@@ -16,7 +16,7 @@ import pytest
 from softxenon import reload, shaderfile
 from softxenon.errors import SoftxenonError
 from softxenon.raster import program as programs
-from conftest import REPO as ROOT, write_flat_shader
+from conftest import REPO as ROOT, takes_ctrl_c, write_flat_shader
 
 RED, GREEN = "(1.0, 0.0, 0.0)", "(0.0, 1.0, 0.0)"  # the same length: an edit keeps the file's size
 
@@ -173,7 +173,8 @@ def test_the_reloader_keeps_the_last_program_that_compiled(tmp_path):
 
 def _softxenon(*args, **kw):
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.Popen([sys.executable, "-m", "softxenon", *args], env=env, text=True, **kw)
+    return subprocess.Popen([sys.executable, "-m", "softxenon", *args], env=env, text=True, preexec_fn=takes_ctrl_c,
+                            **kw)
 
 
 def test_missing_shader_file_is_one_line_and_status_2(tmp_path):

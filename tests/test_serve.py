@@ -18,7 +18,7 @@ from aiohttp import WSMsgType, WSServerHandshakeError
 from aiohttp.test_utils import TestClient, TestServer
 
 import servekit
-from conftest import REPO
+from conftest import REPO, takes_ctrl_c
 from softxenon.serve.command import url
 from softxenon.serve.server import COOKIE, is_loopback, make_app
 from softxenon.serve.stream import encode, encode_frame, unpack
@@ -471,7 +471,8 @@ def test_the_viewer_without_a_display_points_to_serve():
 @pytest.mark.slow
 def test_ctrl_c_stops_the_server_with_130_and_no_traceback():
     proc = subprocess.Popen([sys.executable, "-m", "softxenon", "serve", "--port", "0", "--size", "32x24"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO,
+                            preexec_fn=takes_ctrl_c)
     try:
         line = proc.stdout.readline()
         assert line.startswith("softxenon: serving the viewer at http://127.0.0.1:"), line
