@@ -457,6 +457,37 @@ def test_the_list_of_won_pixels_never_writes_past_the_queue():
         assert (base_x[:q] == np.arange(q)).all()
 
 
+def test_the_owner_marks_are_every_tag_of_the_frame_in_the_extent_and_the_share():
+    # frame.mark_owners (the runs' starts found a vector at a time with AVX-512 and AVX2
+    # kernels, jit.pack_changes) against the set of tags the share's rows hold inside the
+    # extent: runs of every length, tags from older frames (below first), past the frame's
+    # (above its last) and 0; rows of 1-70 columns, so steps end anywhere
+    from softxenon.raster.bands import band_at, band_layout, band_rows_of, band_shares
+    from softxenon.raster.frame import mark_owners
+    rng = np.random.default_rng(9)
+    first, n_tags = 1000, 40
+    for trial in range(60):
+        h, w = int(rng.integers(1, 50)), int(rng.integers(1, 71))
+        runs = rng.integers(1, 12, 4 * w)  # run lengths, then a tag each
+        tags = rng.choice(np.array([0, 5, first - 1, first + n_tags, first + n_tags + 7] +
+                                   list(range(first, first + n_tags)), np.uint32), runs.size)
+        ids = np.repeat(tags, runs)[:h * w].reshape(h, w) if runs.sum() >= h * w else None
+        if ids is None:
+            continue
+        x0, x1 = np.sort(rng.integers(-3, w + 3, 2))
+        y0, y1 = np.sort(rng.integers(-3, h + 3, 2))
+        extent = np.array([x0, y0, x1, y1], np.int64)
+        for share in band_shares(2):
+            owned = np.full(n_tags, 7, np.uint8)
+            mark_owners(ids, first, owned, extent, share)
+            n_bands, band_rows = band_layout(h)
+            rows = [y for pos in range(share[0], min(share[1], n_bands))
+                    for y in range(*band_rows_of(band_at(pos, n_bands), band_rows, h)) if y0 <= y <= y1]
+            seen = {int(t) for y in rows for t in ids[y, max(x0, 0):max(min(x1 + 1, w), 0)]}
+            expect = np.array([first + k in seen for k in range(n_tags)], np.uint8)
+            assert (owned == expect).all(), (trial, share)
+
+
 def test_the_queue_keeps_room_for_whole_fragments_however_full_it_gets():
     # one triangle whose rows are won whole (ids all its tag), queued from every start
     # near the top: the rows stop where the next would not fit, and the whole steps past

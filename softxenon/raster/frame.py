@@ -34,7 +34,7 @@ from softxenon.raster.bands import (ALL_BANDS, BANDS, EMPTY_EXTENT, band_at, ban
                                     box_columns, clear_bands)
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.framebuffer import TAGS_END
-from softxenon.raster.jit import njit
+from softxenon.raster.jit import PACK_LANES, njit, pack_changes
 from softxenon.raster.rasterize import rasterize_depth
 
 # Below this many vertices plus indices in a frame's draws, stages 1-3 run on one thread
@@ -247,22 +247,37 @@ def mark_owners(ids, first_tag, owned, extent, share):
     triangles (first_tag on, one per entry of ``owned``) that a pixel of a thread's share
     of the bands holds; older frames' tags are smaller and ignored.  Only the pixels inside
     ``extent`` = (x0, y0, x1, y1), the box around the frame's triangles, can hold one of
-    this frame's tags: the rest is not read.  Clears ``owned`` first: the pipeline reuses
-    it from frame to frame."""
+    this frame's tags: the rest is not read.  A row's runs of one tag are marked once: with
+    AVX-512 or AVX2, the tags where a run starts are found a vector at a time
+    (jit.pack_changes).  Clears ``owned`` first: the pipeline reuses it from frame to frame."""
     owned[:] = 0
     height = ids.shape[0]
     n_bands, band_rows = band_layout(height)
     x0, x1 = box_columns(extent, ids.shape[1])
+    starts = np.empty(max(PACK_LANES, 1), np.uint32)  # the tags where runs start, a vector's worth
     for pos in range(share[0], min(share[1], n_bands)):
         y0, y1 = band_rows_of(band_at(pos, n_bands), band_rows, height)
         for y in range(max(y0, extent[1]), min(y1, extent[3] + 1)):
-            row = ids[y, x0:x1]  # indexed from 0: numba adds no negative-index fix-up
             last = np.uint32(0)  # no triangle's tag
+            if PACK_LANES:  # a constant: compiled as one loop or the other
+                row = ids[y]
+                for x in range(x0, x1, PACK_LANES):
+                    for j in range(pack_changes(row, x, x1 - x, last, starts)):
+                        mark_owner(owned, starts[j], first_tag)
+                    last = row[min(x + PACK_LANES, x1) - 1]
+                continue
+            row = ids[y, x0:x1]  # indexed from 0: numba adds no negative-index fix-up
             for i in range(row.shape[0]):
                 tag = row[i]
                 if tag == last:  # runs of one triangle's pixels: marked once
                     continue
                 last = tag
-                k = np.int64(tag) - first_tag
-                if 0 <= k < owned.shape[0]:
-                    owned[k] = 1
+                mark_owner(owned, tag, first_tag)
+
+
+@njit(cache=True, inline="always")
+def mark_owner(owned, tag, first_tag):
+    """owned[tag - first_tag] = 1 if the tag is one of this frame's."""
+    k = np.int64(tag) - first_tag
+    if 0 <= k < owned.shape[0]:
+        owned[k] = 1

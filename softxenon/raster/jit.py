@@ -52,10 +52,11 @@ LLVM turns into SIMD code only when it may:
   1's edge functions, rasterize.walk_edges32).
 * ``fma``: a * b + c rounded once, as the C libraries numpy calls compute it (the OBJ
   loader reproduces OpenBLAS's roundings with it, see softxenon/triangulate.py).
-* ``pack_tagged``: pass 2's list of a row's won pixels, a vector of columns at a time:
-  those whose tag matches, packed to the front of the queue (AVX-512's VPCOMPRESSD; with
-  AVX2 a permutation from a table, as AVX2 has no compress).  LLVM's vectoriser does not
-  make this "append where" loop SIMD by itself.
+* ``pack_tagged``, ``pack_changes``: a vector of a row's tags at a time, the lanes that
+  match (pass 2's list of a triangle's won pixels) or that differ from the one before
+  (the owner marks' runs) packed to the front of a buffer: AVX-512's VPCOMPRESSD, or with
+  AVX2 a permutation from a table, as AVX2 has no compress.  LLVM's vectoriser does not
+  make these "append where" loops SIMD by itself.
 """
 
 import hashlib
@@ -170,65 +171,103 @@ if JIT_ENABLED:
             return builder.fma(*args)
         return types.float64(types.float64, types.float64, types.float64), codegen
 
-    # pack_tagged's step: one vector of int32, 16 with AVX-512, 8 with AVX2 (0: not used)
+    # the packing intrinsics' step: one vector of int32, 16 with AVX-512, 8 with AVX2 (0: not used)
     PACK_LANES = {"avx512": 16, "avx2": 8}.get(TARGET.isa, 0)
     # AVX2's left-pack table: entry m moves the lanes set in the 8-bit mask m to the front
     LEFT_PACK = [[i for i in range(8) if m >> i & 1] + [0] * (8 - bin(m).count("1")) for m in range(256)]
+
+    class _Vectors:
+        """The LLVM code the packing intrinsics share, for PACK_LANES int32 lanes."""
+
+        def __init__(self, context, builder):
+            self.context, self.builder, self.module = context, builder, builder.module
+            self.i32, self.lanes = ir.IntType(32), PACK_LANES
+            self.vec = ir.VectorType(self.i32, self.lanes)
+            self.mask_t, self.ptr = ir.VectorType(ir.IntType(1), self.lanes), ir.PointerType()
+            self.index = ir.Constant(self.vec, list(range(self.lanes)))
+
+        def function(self, name, result, *params):
+            return cgutils.get_or_insert_function(self.module, ir.FunctionType(result, list(params)), name)
+
+        def data(self, array_type, value, offset):
+            """The address of element ``offset`` of a 1-d array."""
+            return self.builder.gep(self.context.make_array(array_type)(self.context, self.builder, value).data,
+                                    [offset])
+
+        def splat(self, x):
+            b = self.builder
+            one = b.insert_element(ir.Constant(self.vec, ir.Undefined), b.trunc(x, self.i32), ir.Constant(self.i32, 0))
+            return b.shuffle_vector(one, ir.Constant(self.vec, ir.Undefined), ir.Constant(self.vec, [0] * self.lanes))
+
+        def load(self, address, n, other):
+            """The vector from ``address``, its lanes past n ``other`` (and not read); and
+            the mask of the lanes below n."""
+            live = self.builder.icmp_signed("<", self.index, self.splat(n))
+            load = self.function(f"llvm.masked.load.v{self.lanes}i32.p0", self.vec, self.ptr, self.i32,
+                                 self.mask_t, self.vec)
+            return self.builder.call(load, [address, ir.Constant(self.i32, 4), live, self.splat(other)]), live
+
+        def pack(self, values, mask, address):
+            """The lanes of ``values`` set in ``mask`` stored in order from ``address``: with
+            AVX-512 those alone (VPCOMPRESSD); with AVX2 a whole vector, permuted by the
+            left-pack table (VPERMD).  Returns how many."""
+            b, bits_t = self.builder, ir.IntType(self.lanes)
+            bits = b.bitcast(mask, bits_t)
+            if self.lanes == 16:
+                store = self.function("llvm.masked.compressstore.v16i32", ir.VoidType(), self.vec, self.ptr,
+                                      self.mask_t)
+                b.call(store, [values, address, mask])
+            else:
+                entries = ir.Constant(ir.ArrayType(self.vec, 256), [ir.Constant(self.vec, e) for e in LEFT_PACK])
+                table = cgutils.global_constant(self.module, "softxenon_left_pack", entries)
+                entry = b.gep(table, [ir.Constant(ir.IntType(64), 0), b.zext(bits, ir.IntType(64))])
+                order = b.load(entry)  # where each lane of the result comes from
+                permd = self.function("llvm.x86.avx2.permd", self.vec, self.vec, self.vec)
+                b.store(b.call(permd, [values, order]), b.bitcast(address, self.vec.as_pointer()), align=4)
+            count = self.function(f"llvm.ctpop.i{self.lanes}", bits_t, bits_t)
+            return b.zext(b.call(count, [bits]), ir.IntType(64))
+
+    def _uint32_row(row):
+        return isinstance(row, types.Array) and row.dtype == types.uint32 and row.ndim == 1 and row.layout == "C"
 
     @intrinsic
     def pack_tagged(typingctx, row, start, n, tag, x0, y, at_x, at_y, q):
         """Of row[start:start + min(n, PACK_LANES)] (a C-contiguous uint32 row), the
         columns whose value is ``tag``: their x0 + i into at_x[q:], y into at_y[q:],
-        packed to the front in order; returns how many.  AVX-512: VPCOMPRESSD
-        (llvm.masked.compressstore), which writes only those.  AVX2: the left-pack
-        table's permutation for the match mask (VPERMD) and whole 8-lane stores, so the
-        caller has room for PACK_LANES entries past the last.  The lanes past n are
-        masked off: nothing there is read."""
-        i32, lanes = ir.IntType(32), PACK_LANES
-        if not (lanes and isinstance(row, types.Array) and row.dtype == types.uint32 and row.layout == "C"
-                and at_x == at_y and at_x.dtype == types.int32 and at_x.layout == "C" and tag == types.uint32):
+        packed to the front in order (_Vectors.pack: with AVX2 whole vectors, so the
+        caller has room for PACK_LANES entries past the last); returns how many.  The
+        lanes past n are masked off: nothing there is read."""
+        if not (PACK_LANES and _uint32_row(row) and tag == types.uint32 and at_x == at_y
+                and at_x.dtype == types.int32 and at_x.layout == "C"):
             return None
-        vec, mask_t, ptr = ir.VectorType(i32, lanes), ir.VectorType(ir.IntType(1), lanes), ir.PointerType()
-        bits_t = ir.IntType(lanes)
 
         def codegen(context, builder, signature, args):
             row_v, start_v, n_v, tag_v, x0_v, y_v, ax_v, ay_v, q_v = args
-            module = builder.module
-
-            def intrinsic_fn(name, result, *params):
-                return cgutils.get_or_insert_function(module, ir.FunctionType(result, list(params)), name)
-
-            def splat(x):
-                one = builder.insert_element(ir.Constant(vec, ir.Undefined), builder.trunc(x, i32), ir.Constant(i32, 0))
-                return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), ir.Constant(vec, [0] * lanes))
-
-            index = ir.Constant(vec, list(range(lanes)))
-            live = builder.icmp_signed("<", index, splat(n_v))  # the lanes inside the row
-            load = intrinsic_fn(f"llvm.masked.load.v{lanes}i32.p0", vec, ptr, i32, mask_t, vec)
-            src = context.make_array(signature.args[0])(context, builder, row_v).data
-            tags = builder.call(load, [builder.gep(src, [start_v]), ir.Constant(i32, 4), live,
-                                       splat(builder.not_(tag_v))])  # a masked-off lane: never the tag
-            mine = builder.and_(builder.icmp_unsigned("==", tags, splat(tag_v)), live)
-            bits = builder.bitcast(mine, bits_t)
-            xs, ys = builder.add(splat(x0_v), index), splat(y_v)
-            outs = [builder.gep(context.make_array(signature.args[6])(context, builder, a).data, [q_v])
-                    for a in (ax_v, ay_v)]
-            if lanes == 16:
-                store = intrinsic_fn("llvm.masked.compressstore.v16i32", ir.VoidType(), vec, ptr, mask_t)
-                builder.call(store, [xs, outs[0], mine])
-                builder.call(store, [ys, outs[1], mine])
-            else:
-                entries = ir.Constant(ir.ArrayType(vec, 256), [ir.Constant(vec, e) for e in LEFT_PACK])
-                table = cgutils.global_constant(module, "softxenon_left_pack", entries)
-                entry = builder.gep(table, [ir.Constant(ir.IntType(64), 0), builder.zext(bits, ir.IntType(64))])
-                order = builder.load(entry)  # where each lane of the result comes from
-                permd = intrinsic_fn("llvm.x86.avx2.permd", vec, vec, vec)
-                builder.store(builder.call(permd, [xs, order]), builder.bitcast(outs[0], vec.as_pointer()), align=4)
-                builder.store(ys, builder.bitcast(outs[1], vec.as_pointer()), align=4)
-            count = intrinsic_fn(f"llvm.ctpop.i{lanes}", bits_t, bits_t)
-            return builder.zext(builder.call(count, [bits]), ir.IntType(64))
+            v = _Vectors(context, builder)
+            tags, live = v.load(v.data(signature.args[0], row_v, start_v), n_v, builder.not_(tag_v))
+            mine = builder.and_(builder.icmp_unsigned("==", tags, v.splat(tag_v)), live)
+            v.pack(v.splat(y_v), mine, v.data(signature.args[7], ay_v, q_v))
+            return v.pack(builder.add(v.splat(x0_v), v.index), mine, v.data(signature.args[6], ax_v, q_v))
         return types.int64(row, types.int64, types.int64, types.uint32, types.int64, types.int64, at_x, at_y,
                            types.int64), codegen
+
+    @intrinsic
+    def pack_changes(typingctx, row, start, n, before, out):
+        """Of row[start:start + min(n, PACK_LANES)] (a C-contiguous uint32 row), each value
+        unlike the one before it (``before`` for the first), packed to the front of
+        ``out`` (PACK_LANES entries long); returns how many."""
+        if not (PACK_LANES and _uint32_row(row) and _uint32_row(out) and before == types.uint32):
+            return None
+
+        def codegen(context, builder, signature, args):
+            row_v, start_v, n_v, before_v, out_v = args
+            v = _Vectors(context, builder)
+            values, live = v.load(v.data(signature.args[0], row_v, start_v), n_v, before_v)
+            shifted = builder.shuffle_vector(values, v.splat(before_v),  # lane i: value i - 1
+                                             ir.Constant(v.vec, [v.lanes] + list(range(v.lanes - 1))))
+            changed = builder.and_(builder.icmp_unsigned("!=", values, shifted), live)
+            return v.pack(values, changed, v.data(signature.args[4], out_v, ir.Constant(ir.IntType(64), 0)))
+        return types.int64(row, types.int64, types.int64, types.uint32, out), codegen
 else:  # plain Python: the same functions, without numba
     def njit_noalias(fn=None, **options):
         return njit(**options) if fn is None else njit(fn)
@@ -254,6 +293,12 @@ else:  # plain Python: the same functions, without numba
         cols = np.flatnonzero(row[start:start + min(n, PACK_LANES)] == tag)
         at_x[q:q + cols.size], at_y[q:q + cols.size] = x0 + cols, y
         return cols.size
+
+    def pack_changes(row, start, n, before, out):
+        values = row[start:start + min(n, PACK_LANES)]
+        changed = values[values != np.concatenate(([before], values[:-1]))]
+        out[:changed.size] = changed
+        return changed.size
 
     def fma(a, b, c):
         from fractions import Fraction  # exact, then rounded once
