@@ -115,6 +115,12 @@ SHADER_OPTIONS = dict(forceinline=True, error_model="numpy", fastmath={"contract
 def shader_function(fn):
     return njit(cache=True, **SHADER_OPTIONS)(fn)
 
+# pack_tagged's and pack_changes' step: one vector of int32, 16 with AVX-512, 8 with AVX2
+# (0: not used); and the entries past the last packed one that a step may write (AVX2
+# stores whole vectors)
+PACK_LANES = {"avx512": 16, "avx2": 8}.get(TARGET.isa, 0)
+PACK_ROOM = PACK_LANES - 1 if TARGET.isa == "avx2" else 0
+
 
 if JIT_ENABLED:
     import llvmlite.ir as ir
@@ -171,8 +177,6 @@ if JIT_ENABLED:
             return builder.fma(*args)
         return types.float64(types.float64, types.float64, types.float64), codegen
 
-    # the packing intrinsics' step: one vector of int32, 16 with AVX-512, 8 with AVX2 (0: not used)
-    PACK_LANES = {"avx512": 16, "avx2": 8}.get(TARGET.isa, 0)
     # AVX2's left-pack table: entry m moves the lanes set in the 8-bit mask m to the front
     LEFT_PACK = [[i for i in range(8) if m >> i & 1] + [0] * (8 - bin(m).count("1")) for m in range(256)]
 
@@ -235,7 +239,7 @@ if JIT_ENABLED:
         """Of row[start:start + min(n, PACK_LANES)] (a C-contiguous uint32 row), the
         columns whose value is ``tag``: their x0 + i into at_x[q:], y into at_y[q:],
         packed to the front in order (_Vectors.pack: with AVX2 whole vectors, so the
-        caller has room for PACK_LANES entries past the last); returns how many.  The
+        caller has room for PACK_ROOM entries past the last); returns how many.  The
         lanes past n are masked off: nothing there is read."""
         if not (PACK_LANES and _uint32_row(row) and tag == types.uint32 and at_x == at_y
                 and at_x.dtype == types.int32 and at_x.layout == "C"):
@@ -286,8 +290,6 @@ else:  # plain Python: the same functions, without numba
 
     def add32(a, b):
         return np.int32((int(a) + int(b) + 2**31) % 2**32 - 2**31)
-
-    PACK_LANES = {"avx512": 16, "avx2": 8}.get(TARGET.isa, 0)
 
     def pack_tagged(row, start, n, tag, x0, y, at_x, at_y, q):
         cols = np.flatnonzero(row[start:start + min(n, PACK_LANES)] == tag)

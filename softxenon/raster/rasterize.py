@@ -64,7 +64,8 @@ import numpy as np
 
 from softxenon.raster.bands import band_at, band_layout, band_rows_of
 from softxenon.raster.conventions import HALF_PIXEL, SUBPIXEL, is_top_left
-from softxenon.raster.jit import PACK_LANES, TARGET, add32, njit, njit_noalias, pack_tagged, shader_function
+from softxenon.raster.jit import (PACK_LANES, PACK_ROOM, TARGET, add32, njit, njit_noalias, pack_tagged,
+                                  shader_function)
 
 SPAN_MIN = 32  # rows at least this long are trimmed to the triangle's span (row_span)
 # pass 1's rows are run in whole steps of this many pixels (whole_steps): 4, the float64
@@ -158,10 +159,6 @@ EDGE32_LIMIT = 1 << 30
 # and runs its rows in whole steps of this many pixels: 8, the int32 and float32 lanes of
 # AVX2 (1 where a loop's last step runs masked, as ROW_STEP)
 ROW_STEP32 = 1 if TARGET.masked_tails else 8
-
-# pass 2 lists a row's won pixels a vector at a time (queue_pixels, jit.pack_tagged); with
-# AVX2 each step stores a whole vector, so the queue needs this much room past the last
-PACK_ROOM = PACK_LANES - 1 if TARGET.isa == "avx2" else 0
 
 # the row walkers are inlined into rasterize_depth by LLVM; noalias: their planes are
 # separate arrays
