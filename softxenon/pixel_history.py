@@ -38,7 +38,7 @@ from softxenon.raster.conventions import DEPTH_CLEAR, GUARD_BAND, HALF_PIXEL, SU
 from softxenon.raster.frame import Workers
 from softxenon.raster.framebuffer import Planes
 from softxenon.raster.jit import njit
-from softxenon.raster.pipeline import Buffers, Draw, DrawStats, clip_stage, setup_stage, vertex_stage
+from softxenon.raster.pipeline import Buffers, Draw, DrawStats, clip_stage, draw_code, setup_stage, vertex_stage
 from softxenon.raster.rasterize import row_span, span_reciprocals
 from softxenon.raster.setup import CULL_BACK, CULL_NONE
 from softxenon.raster.texture import level_of_detail, texture
@@ -187,6 +187,7 @@ def frame_geometry(scene, program, draws, renderer, cull) -> list:
                                                     triangles_in=d.indices.shape[0] // 3))
         if stage.stats.vertices == 0 or stage.stats.triangles_in == 0:
             continue
+        stage.code = draw_code(stage, None)
         vertex_stage(stage, workers)
         clip_stage(stage)
         rows = stage.tris[:stage.stats.triangles_clipped].copy()  # setup compacts them in place

@@ -164,3 +164,23 @@ def test_the_command_line_says_when_an_isa_is_wrong():
     p = subprocess.run([sys.executable, "-m", "softxenon", "render", "--isa", "avx3", "-o", "x.png"], env=e,
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "--isa must be one of" in p.stderr
+
+
+def test_compiled_code_is_found_for_exactly_the_types_numba_compiled():
+    import numpy as np
+    from softxenon.raster.jit import JIT_ENABLED, compiled, fingerprints, njit
+    if not JIT_ENABLED:
+        pytest.skip("plain Python")
+
+    @njit
+    def total(a, scale):
+        return a.sum() * scale
+    a = np.arange(5, dtype=np.float32)
+    assert compiled(total, a, 2) is total  # nothing compiled yet: numba's dispatch
+    assert total(a, 2) == 20.0
+    code = compiled(total, a, 2)
+    assert code is not total and code(np.ones(3, np.float32), 3) == 9.0
+    assert compiled(total, a.astype(np.float64), 2) is total  # other types: numba's dispatch
+    assert compiled(total, a[::2], 2) is total  # not contiguous: another type too
+    assert compiled(total, object(), 2) is total  # no numba type at all
+    assert fingerprints(a, 2) != fingerprints(a.astype(np.float64), 2) and fingerprints({}) is None

@@ -64,3 +64,51 @@ def test_the_contracts_name_every_field():
     assert set(fields(bands.Bins)) == {"starts", "lists", "extent"}
     assert set(fields(framebuffer.Planes)) == {"rgba", "depth", "ids"}
     assert set(fields(rasterize.Fragments)) == {"at_x", "at_y", "weights", "duvs", "frag", "out"}
+
+
+def test_the_kernels_compiled_code_gets_the_types_it_was_compiled_for(monkeypatch):
+    # a draw's kernels are called without numba's dispatch after their first call
+    # (pipeline.draw_code): an argument of another type would be misread, so every call is
+    # checked here, in frames with Phong, Gouraud, the unlit light marker, mipmaps and the
+    # overdraw view's counts
+    from numba.core.typing.typeof import Purpose, typeof
+    from softxenon import views
+    from softxenon.raster import jit, pipeline
+    calls = []
+
+    class Watched(jit.Compiled):
+        def __setattr__(self, name, code):  # the code of a kernel's first call's types
+            if name != "_kernels":
+                kernel = self._kernels[name]
+                compiled_for = next(sig for sig, c in kernel.overloads.items() if c.entry_point is code)
+
+                def call(*args, code=code):
+                    calls.append((name, compiled_for, tuple(typeof(a, Purpose.argument) for a in args)))
+                    return code(*args)
+                code = call
+            super().__setattr__(name, code)
+    monkeypatch.setattr(pipeline, "Compiled", Watched)
+    monkeypatch.setattr(pipeline, "_draw_code", {})
+    scene = load_scene(DEFAULT_SCENE).with_options(size=(160, 120))
+    draws, renderer = prepare(scene), Renderer()
+    for shading in ("phong", "gouraud"):
+        for _ in range(2):
+            renderer.render(scene.with_options(shading=shading), draws=draws)
+    for _ in range(2):
+        views.render_view(scene, "overdraw", renderer=renderer, draws=draws)
+    assert {name for name, _, _ in calls} == {"run_vertex_shader", "vertex_outcodes", "clip_triangles",
+                                             "setup_triangles", "bin_triangles", "rasterize_depth", "draw_triangles"}
+    assert all(compiled_for == types for _, compiled_for, types in calls)
+    assert any(name == "rasterize_depth" and "int32" in str(types[-1]) for name, _, types in calls)  # counts
+
+
+def test_uniforms_of_other_types_get_other_code(monkeypatch):
+    from softxenon.raster import pipeline
+    d = _frame_draws(monkeypatch)[0]
+    ours = pipeline.draw_code(d, None)
+    assert pipeline.draw_code(d, None) is ours
+    assert pipeline.draw_code(d, np.zeros((120, 160), np.int32)) is not ours  # overdraw counts: another type
+    d.uniforms = d.uniforms._replace(shininess=float(d.uniforms.shininess))  # float64 now
+    assert pipeline.draw_code(d, None) is not ours
+    d.uniforms = d.uniforms._replace(shininess={})  # no fingerprint: numba's dispatch at every call
+    assert pipeline.draw_code(d, None) is not pipeline.draw_code(d, None)

@@ -35,7 +35,6 @@ from softxenon.raster.bands import (ALL_BANDS, BANDS, EMPTY_EXTENT, band_at, ban
 from softxenon.raster.conventions import DEPTH_CLEAR
 from softxenon.raster.framebuffer import TAGS_END
 from softxenon.raster.jit import PACK_LANES, njit, pack_changes
-from softxenon.raster.rasterize import rasterize_depth
 
 # Below this many vertices plus indices in a frame's draws, stages 1-3 run on one thread
 PARALLEL_GEOMETRY_MIN = 200_000
@@ -189,11 +188,11 @@ class FrameBands:
         if self.background is not None:
             clear_bands(fb.rgba, fb.depth, self.background, DEPTH_CLEAR, share, self.to_clear)
         draws = self._draws if k == 0 else iter(self._feeds[k].get, None)  # thread 0 adds them
-        won = [rasterize_depth(d.triangles, d.bins, fb.planes, d.first_tag, share, fb.overdraw) for d in draws]
+        won = [d.code.rasterize_depth(d.triangles, d.bins, fb.planes, d.first_tag, share, fb.overdraw) for d in draws]
         owned, first = self.owned[k], self.first_tag
         mark_owners(fb.ids, first, owned, self.extent, share)
-        shaded = [d.linked.draw_triangles(d.triangles, d.bins, d.uniforms, d.texture, fb.planes, d.first_tag,
-                                          owned[d.first_tag - first:d.first_tag - first + d.kept], share)
+        shaded = [d.code.draw_triangles(d.triangles, d.bins, d.uniforms, d.texture, fb.planes, d.first_tag,
+                                        owned[d.first_tag - first:d.first_tag - first + d.kept], share)
                   for d in self._draws]
         if self.image is not None:
             self.read_back(fb.rgba, self.image, share, *fb.clean_region())

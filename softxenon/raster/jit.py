@@ -57,6 +57,10 @@ LLVM turns into SIMD code only when it may:
   (the owner marks' runs) packed to the front of a buffer: AVX-512's VPCOMPRESSD, or with
   AVX2 a permutation from a table, as AVX2 has no compress.  LLVM's vectoriser does not
   make these "append where" loops SIMD by itself.
+
+And for calling them: ``compiled``, a kernel's code for given argument types, called
+without numba's dispatch, and ``Compiled``, kernels called so after their first call
+(pipeline.draw_code: a draw's kernels).
 """
 
 import hashlib
@@ -103,6 +107,8 @@ if not numba.config.CACHE_DIR:  # read at each kernel's creation: none exists ye
     numba.config.CACHE_DIR = str(cache_base() / f"numba-{TARGET.tag}-{kernel_sources_digest()}")
 
 import llvmlite.binding  # noqa: E402
+from numba._dispatcher import compute_fingerprint  # noqa: E402
+from numba.core.typing.typeof import Purpose, typeof  # noqa: E402
 
 for _option in TARGET.llvm_options:  # LLVM options are per process: every kernel gets them
     llvmlite.binding.set_option("softxenon", _option)
@@ -114,6 +120,55 @@ SHADER_OPTIONS = dict(forceinline=True, error_model="numpy", fastmath={"contract
 
 def shader_function(fn):
     return njit(cache=True, **SHADER_OPTIONS)(fn)
+
+
+def compiled(kernel, *args):
+    """``kernel``'s compiled code for exactly the types of ``args``, to call straight with
+    arguments of those types; ``kernel`` itself (numba's dispatch, which compiles) until
+    there is such code.  numba's dispatch finds it by fingerprinting every argument of
+    every call, under the GIL: for a small draw's structs that takes as long as the
+    draw's work in a band.  The caller passes arguments of the same types at every call:
+    the code reads an array of another dtype or dimension as if it were of these."""
+    if not JIT_ENABLED:
+        return kernel
+    try:
+        code = kernel.overloads.get(tuple(typeof(a, Purpose.argument) for a in args))
+    except ValueError:  # a value numba has no type for
+        return kernel
+    return code.entry_point if code is not None else kernel
+
+
+class Compiled:
+    """Kernels called by name, each straight to the code numba compiled for the types of
+    its first call's arguments (:func:`compiled`); that first call goes through numba's
+    dispatch.  So the calls after it must pass arguments of the same types."""
+
+    def __init__(self, **kernels):
+        self._kernels = kernels
+
+    def __getattr__(self, name):  # a kernel not called yet
+        try:
+            kernel = self._kernels[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+        def first_call(*args):
+            result = kernel(*args)
+            code = compiled(kernel, *args)
+            if code is not kernel:
+                setattr(self, name, code)
+            return result
+        return first_call
+
+
+def fingerprints(*args):
+    """numba's fingerprints of the arguments' types, as its dispatch computes them at
+    each call; None if one has none."""
+    try:
+        return tuple(map(compute_fingerprint, args))
+    except (TypeError, ValueError, NotImplementedError):
+        return None
+
 
 # pack_tagged's and pack_changes' step: one vector of int32, 16 with AVX-512, 8 with AVX2
 # (0: not used); and the entries past the last packed one that a step may write (AVX2

@@ -26,6 +26,8 @@ from softxenon.raster.bands import (ALL_BANDS, BANDS, EMPTY_EXTENT, Bins, band_l
                                     bands_to_image, bin_triangles, count_bins, fill_bins)
 from softxenon.raster.clip import clip_triangles, vertex_outcodes
 from softxenon.raster.framebuffer import Framebuffer, rgba8
+from softxenon.raster.jit import Compiled, fingerprints
+from softxenon.raster.rasterize import rasterize_depth
 from softxenon.raster.setup import CULL_NONE, Triangles, set_up, setup_triangles, triangle_buffers, viewport_transform
 
 # From this many triangles a draw alone is clipped and set up in one part per thread
@@ -73,6 +75,7 @@ class Draw:
     n_varyings: int             # the program's varying floats per vertex
     buffers: Buffers
     stats: DrawStats
+    code: Compiled = None       # the kernels of its stages (draw_code): set before stage 1
     clip: np.ndarray = None     # 1. vertex: clip-space positions and varyings per vertex
     varyings: np.ndarray = None
     tris: np.ndarray = None     # 2. clip: the triangles' vertex indices
@@ -109,6 +112,7 @@ class Pipeline:
         d = self._new_draw(program, vertices, indices, uniforms, texture, cull)
         if d.stats.triangles_in == 0 or d.stats.vertices == 0:
             return d.stats
+        d.code = draw_code(d, self._fb.overdraw)
         vertex_stage(d, self.workers, split=True)          # 1. vertex shader per unique vertex
         clip_stage(d)                                      # 2. primitive assembly, clipping
         setup_stage(d, self._fb.width, self._fb.height)    # 3. window space, culling, binning
@@ -197,7 +201,7 @@ class Pipeline:
         if len(self._slots) <= len(self._queue):
             self._slots.append(Buffers())
         stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3)
-        return Draw(programs.link(program), uniforms, texture, vertices, indices, cull, program.floats,
+        return Draw(programs.link(program), uniforms, texture, vertices, indices, int(cull), program.floats,
                     self._slots[len(self._queue)], stats)
 
     def _resolve(self, image, read_back):
@@ -218,9 +222,30 @@ class Pipeline:
 
 # --- stages 1-3 of one draw ------------------------------------------------------------------
 
+def draw_code(d: Draw, overdraw) -> Compiled:
+    """The kernels of a draw's stages, each called straight to its compiled code after its
+    first call (jit.Compiled), without numba's dispatch.  Shared by the draws of one kind:
+    the same program and the same types of what comes from outside the pipeline
+    (vertices, indices, uniforms, texture, and ``overdraw``, the framebuffer's overdraw
+    counts); the pipeline makes every other argument, of the same types in every frame."""
+    types = fingerprints(d.vertices, d.indices, d.uniforms, d.texture, overdraw)
+    code = _draw_code.get((d.linked, types))
+    if code is None:
+        code = Compiled(run_vertex_shader=d.linked.run_vertex_shader, vertex_outcodes=vertex_outcodes,
+                        clip_triangles=clip_triangles, setup_triangles=setup_triangles, bin_triangles=bin_triangles,
+                        rasterize_depth=rasterize_depth, draw_triangles=d.linked.draw_triangles)
+        if types is not None:  # else numba's dispatch at every call
+            _draw_code[d.linked, types] = code
+    return code
+
+
+_draw_code = {}  # (linked program, the outside arguments' fingerprints) -> its Compiled
+
+
 def geometry(d: Draw, workers, fb, split=True):
     """Stages 1-3 of one draw, as Pipeline.draw runs them; with ``split``, a big draw's
     stages 2 and 3 on every thread (clip_and_set_up_in_parts)."""
+    d.code = draw_code(d, fb.overdraw)
     vertex_stage(d, workers, split)
     if split and workers.threads > 1 and d.indices.shape[0] >= 3 * PARALLEL_SETUP_MIN:
         clip_and_set_up_in_parts(d, workers, fb.width, fb.height)
@@ -235,8 +260,7 @@ def vertex_stage(d: Draw, workers, split=True):
     n, nv = d.vertices.shape[0], d.n_varyings
     d.clip = d.buffers.get("clip", n + 64, (4,), np.float64)
     d.varyings = d.buffers.get(f"varyings{nv}", n + 64, (nv,), np.float32)
-    workers.split(n, lambda a, b: d.linked.run_vertex_shader(d.vertices[a:b], d.uniforms, d.clip[a:b],
-                                                             d.varyings[a:b]),
+    workers.split(n, lambda a, b: d.code.run_vertex_shader(d.vertices[a:b], d.uniforms, d.clip[a:b], d.varyings[a:b]),
                   smallest=4096 if split else n + 1)
 
 
@@ -246,9 +270,9 @@ def clip_stage(d: Draw):
     n, t, nv = d.vertices.shape[0], d.indices.shape[0] // 3, d.n_varyings
     d.tris = d.buffers.get("tris", t + 64, (3,), np.int32)
     codes = d.buffers.get("codes", n, (), np.int32)
-    vertex_outcodes(d.clip, 0, n, codes)
+    d.code.vertex_outcodes(d.clip, 0, n, codes)
     while True:
-        n_tris, _ = clip_triangles(d.indices, n, d.clip, d.varyings, d.tris, n, codes)
+        n_tris, _ = d.code.clip_triangles(d.indices, n, d.clip, d.varyings, d.tris, n, codes)
         if n_tris >= 0:
             break
         rows = 2 * min(d.clip.shape[0], d.varyings.shape[0])  # the one that ran out (another draw
@@ -266,8 +290,8 @@ def setup_stage(d: Draw, width, height):
     out = Triangles(0, d.tris, buf.get("bbox", d.tris.shape[0], (4,), np.int32),  # vid: compacted in place
                     buf.get("win_xy", cap_v, (2,), np.int32), buf.get("win_z", cap_v, (), np.float64),
                     buf.get("win_iw", cap_v, (), np.float64), d.varyings)
-    d.triangles = out._replace(kept=setup_triangles(d.tris, d.stats.triangles_clipped, d.clip, width, height,
-                                                    d.cull, out))
+    d.triangles = out._replace(kept=d.code.setup_triangles(d.tris, d.stats.triangles_clipped, d.clip, width, height,
+                                                           d.cull, out))
     bin_stage(d, height)
 
 
@@ -277,10 +301,10 @@ def bin_stage(d: Draw, height):
     d.stats.triangles_set_up = d.kept
     d.bins = Bins(buf.get("starts", BANDS + 1, (), np.int64), buf.get("lists", d.kept + 2 * BANDS, (), np.int32),
                   buf.get("extent", 4, (), np.int64))
-    needed = bin_triangles(d.triangles, height, d.bins)
+    needed = d.code.bin_triangles(d.triangles, height, d.bins)
     if needed > d.bins.lists.shape[0]:
         d.bins = d.bins._replace(lists=buf.get("lists", needed, (), np.int32))
-        bin_triangles(d.triangles, height, d.bins)
+        d.code.bin_triangles(d.triangles, height, d.bins)
 
 
 def clip_and_set_up_in_parts(d: Draw, workers, width, height):
