@@ -155,7 +155,7 @@ class Compiled:
         def first_call(*args):
             result = kernel(*args)
             code = compiled(kernel, *args)
-            if code is not kernel:
+            if code is not kernel or not JIT_ENABLED:  # plain Python: the function itself
                 setattr(self, name, code)
             return result
         return first_call
