@@ -112,3 +112,22 @@ def test_uniforms_of_other_types_get_other_code(monkeypatch):
     assert pipeline.draw_code(d, None) is not ours
     d.uniforms = d.uniforms._replace(shininess={})  # no fingerprint: numba's dispatch at every call
     assert pipeline.draw_code(d, None) is not pipeline.draw_code(d, None)
+
+
+def test_vertices_in_any_memory_order_draw_the_same_image(monkeypatch):
+    # a draw's kernels keep the code of their first call's types (pipeline.draw_code), and
+    # the vertex shader gets slices of the vertices: in Fortran order or strided, a slice
+    # would have another layout than the whole, so the pipeline takes them in C order
+    import dataclasses
+    scene = load_scene(DEFAULT_SCENE).with_options(size=(160, 120))
+    draws, renderer = prepare(scene), Renderer()
+    want = renderer.render(scene, draws=draws)
+    queued = []
+    real = frame.FrameBands.add
+    monkeypatch.setattr(frame.FrameBands, "add", lambda self, d: queued.append(d) or real(self, d))
+    for order in (np.asfortranarray, lambda v: np.repeat(v, 2, axis=0)[::2]):
+        others = [dataclasses.replace(d, vertices=order(d.vertices)) for d in draws]
+        assert not any(o.vertices.flags.c_contiguous for o in others if o.vertices.shape[0] > 1)
+        assert np.array_equal(renderer.render(scene, draws=others), want)
+        assert queued and all(d.vertices.flags.c_contiguous and d.indices.flags.c_contiguous for d in queued)
+        queued.clear()

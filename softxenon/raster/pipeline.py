@@ -201,6 +201,8 @@ class Pipeline:
         if len(self._slots) <= len(self._queue):
             self._slots.append(Buffers())
         stats = DrawStats(vertices=vertices.shape[0], triangles_in=indices.shape[0] // 3)
+        # C order (a copy only if they are not): their slices then have the type they have (draw_code)
+        vertices, indices = np.ascontiguousarray(vertices), np.ascontiguousarray(indices)
         return Draw(programs.link(program), uniforms, texture, vertices, indices, int(cull), program.floats,
                     self._slots[len(self._queue)], stats)
 
