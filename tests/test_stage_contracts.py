@@ -112,6 +112,7 @@ def test_uniforms_of_other_types_get_other_code(monkeypatch):
     assert pipeline.draw_code(d, None) is not ours
     d.uniforms = d.uniforms._replace(shininess={})  # no fingerprint: numba's dispatch at every call
     assert pipeline.draw_code(d, None) is not pipeline.draw_code(d, None)
+    assert pipeline.draw_code(d, None).draw_triangles is d.linked.draw_triangles
 
 
 def test_vertices_in_any_memory_order_draw_the_same_image(monkeypatch):

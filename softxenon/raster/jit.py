@@ -141,7 +141,8 @@ def compiled(kernel, *args):
 class Compiled:
     """Kernels called by name, each straight to the code numba compiled for the types of
     its first call's arguments (:func:`compiled`); that first call goes through numba's
-    dispatch.  So the calls after it must pass arguments of the same types."""
+    dispatch, as do the later ones if numba ran it on code for other types.  So the calls
+    after it must pass arguments of the same types."""
 
     def __init__(self, **kernels):
         self._kernels = kernels
@@ -154,9 +155,7 @@ class Compiled:
 
         def first_call(*args):
             result = kernel(*args)
-            code = compiled(kernel, *args)
-            if code is not kernel or not JIT_ENABLED:  # plain Python: the function itself
-                setattr(self, name, code)
+            setattr(self, name, compiled(kernel, *args))  # or the kernel itself: numba's dispatch
             return result
         return first_call
 

@@ -17,6 +17,7 @@ steady frame loop allocates almost nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -231,14 +232,18 @@ def draw_code(d: Draw, overdraw) -> Compiled:
     (vertices, indices, uniforms, texture, and ``overdraw``, the framebuffer's overdraw
     counts); the pipeline makes every other argument, of the same types in every frame."""
     types = fingerprints(d.vertices, d.indices, d.uniforms, d.texture, overdraw)
+    if types is None:  # an argument numba cannot fingerprint: the kernels themselves, its dispatch
+        return SimpleNamespace(**_kernels_of(d))
     code = _draw_code.get((d.linked, types))
     if code is None:
-        code = Compiled(run_vertex_shader=d.linked.run_vertex_shader, vertex_outcodes=vertex_outcodes,
-                        clip_triangles=clip_triangles, setup_triangles=setup_triangles, bin_triangles=bin_triangles,
-                        rasterize_depth=rasterize_depth, draw_triangles=d.linked.draw_triangles)
-        if types is not None:  # else numba's dispatch at every call
-            _draw_code[d.linked, types] = code
+        code = _draw_code[d.linked, types] = Compiled(**_kernels_of(d))
     return code
+
+
+def _kernels_of(d: Draw) -> dict:
+    return dict(run_vertex_shader=d.linked.run_vertex_shader, vertex_outcodes=vertex_outcodes,
+                clip_triangles=clip_triangles, setup_triangles=setup_triangles, bin_triangles=bin_triangles,
+                rasterize_depth=rasterize_depth, draw_triangles=d.linked.draw_triangles)
 
 
 _draw_code = {}  # (linked program, the outside arguments' fingerprints) -> its Compiled
